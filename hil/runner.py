@@ -95,6 +95,8 @@ class RunResult:
     host_s: float
     recorder_s: float
     """Host time spent in recorder calls on the loop's thread."""
+    recorder_writer_s: float = 0.0
+    """CPU time of the recorder's writer thread (it shares the GIL with the loop's thread)."""
     problems: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     report: list[Path] = field(default_factory=list)
@@ -414,7 +416,8 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
                     closing.join()
     host_s = time.perf_counter() - started
     result = RunResult(scenario.name, scenario.variant, path, results, failure, loop.t_s, host_s,
-                       rec.host_s, loop.problems, loop.notes, world_stats=copy.deepcopy(loop.world.stats))
+                       rec.host_s, recorder.stats.writer_cpu_s, loop.problems, loop.notes,
+                       world_stats=copy.deepcopy(loop.world.stats))
     if options.report and failure is None:
         result.report = build_report(path, path.with_suffix(""), options.budget_dir)
     return result

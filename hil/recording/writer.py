@@ -4,8 +4,10 @@
 ``McapFile`` is one MCAP file with the bench's writer options, written as ``<name>.mcap.part``
 and renamed to ``<name>.mcap`` once finished and fsynced. ``RecordCopier`` copies records of
 another MCAP into one (used by recover and trim). ``Recorder`` turns bench calls into contract
-messages on the caller's thread and hands them to one writer thread through a queue, so callers
-never wait for the disk.
+messages on the caller's thread and hands them to one writer thread, so callers never wait for the
+disk. The hand-over is a group commit: messages gather in a list that the writer thread takes whole
+when it wakes (every ``WRITER_PERIOD_S``, or at once for a flush, a stop, or ``WAKE_BATCH`` waiting
+messages); waking the thread for every message cost more than writing it.
 """
 
 from __future__ import annotations
@@ -17,7 +19,6 @@ import json
 import math
 import numbers
 import os
-import queue
 import re
 import signal
 import threading
@@ -26,7 +27,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
-from typing import IO
+from typing import IO, Any
 
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
@@ -43,6 +44,10 @@ FLUSH_PERIOD_NS = 1_000_000_000
 """Bench time between two automatic flushes (the chunk in progress is closed and written)."""
 IDLE_FLUSH_S = 1.0
 """Host time without any new record after which pending records are flushed (a stalled run)."""
+WRITER_PERIOD_S = 0.05
+"""Host time between two wake-ups of the writer thread when nobody asks for one."""
+WAKE_BATCH = 512
+"""Messages waiting that make the caller wake the writer thread before its period ends."""
 DUT_CLOCK_RESTART_NS = 1_000_000_000
 """A DUT stamp this far behind the newest one means the DUT clock restarted (reboot)."""
 PROVENANCE_KEYS = ("scenario", "variant", "seed", "dut", "dut_uri", "dut_agent", "firmware", "bench_version")
@@ -387,13 +392,19 @@ def _fullmatch(pattern: re.Pattern[str], text: str) -> bool:
 
 
 def _vector(field: str, value: object, finite: bool, sizes: tuple[int, ...] = (3,)) -> list[float]:
+    if type(value) is tuple and len(value) == 3 and 3 in sizes:  # the common case, checked cheaply
+        x, y, z = value
+        if type(x) is float and type(y) is float and type(z) is float and (
+            not finite or (math.isfinite(x) and math.isfinite(y) and math.isfinite(z))
+        ):
+            return [x, y, z]
     if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Iterable):
         raise RecordInputError(field, f"must be {sizes[-1]} numbers, got {type(value).__name__}")
     items = list(value)
     if len(items) not in sizes:
         raise RecordInputError(field, f"has {len(items)} components, expected {' or '.join(map(str, sizes))}")
     if all(type(item) is float for item in items) and (not finite or all(map(math.isfinite, items))):
-        return items  # the common case, without a field name per component
+        return items  # without a field name per component
     return [_real(f"{field}[{i}]", item, finite) for i, item in enumerate(items)]
 
 
@@ -434,6 +445,13 @@ def _frame(field: str, value: object) -> bytes:
     if not 1 <= len(data) <= MAX_FRAME_BYTES:
         raise RecordInputError(field, f"{len(data)} bytes, a UWB frame has 1..{MAX_FRAME_BYTES}")
     return data
+
+
+@functools.lru_cache(maxsize=256)
+def _log_keys(keys: tuple[object, ...]) -> None:
+    """Check the keys of a log sample ("group.name"); a block's samples all have the same keys."""
+    for key in keys:
+        _text("values key", key, _LOG_KEY, "'group.name'")
 
 
 def _choice(field: str, value: object, choices: Sequence[str]) -> str:
@@ -503,17 +521,45 @@ class RecorderStats:
     flushed: int
     """Messages that reached the OS (and survive a SIGKILL of the process)."""
     flushes: int
+    writer_cpu_s: float
+    """CPU time of the writer thread so far (MCAP records, compression, file writes): it holds the
+    GIL for most of it, so in one process it costs the callers' threads about as much."""
 
 
-def _pose(stamp_ns: int, xyz: Sequence[float]) -> bytes:
-    message = PoseInFrame()
-    stamp = message.timestamp
-    stamp.seconds, stamp.nanos = divmod(stamp_ns, 1_000_000_000)  # as FromNanoseconds, without its call
-    message.frame_id = "world"
-    position = message.pose.position
-    position.x, position.y, position.z = xyz
+class _Reused:
+    """One protobuf message reused for every serialization of its kind (fixed fields set once),
+    behind a lock: building a new message per call cost about three times as much."""
+
+    def __init__(self, message: Any) -> None:
+        self.message = message
+        self.lock = threading.Lock()
+
+
+def _pose_message() -> _Reused:
+    message = PoseInFrame(frame_id="world")
     message.pose.orientation.w = 1.0
-    return bytes(message.SerializeToString())
+    return _Reused(message)
+
+
+def _pose(reused: _Reused, stamp_ns: int, xyz: Sequence[float]) -> bytes:
+    """A foxglove.PoseInFrame in frame "world" with identity orientation."""
+    with reused.lock:
+        message = reused.message
+        stamp = message.timestamp
+        stamp.seconds, stamp.nanos = divmod(stamp_ns, 1_000_000_000)  # as FromNanoseconds, without its call
+        position = message.pose.position
+        position.x, position.y, position.z = xyz
+        return bytes(message.SerializeToString())
+
+
+def _uwb_frame(reused: _Reused, t_ns: int, receiver: str, sender: str, rx_ticks: int, tx_ticks: int,
+               data: bytes) -> bytes:
+    """A bench.UwbFrame (every field set, so nothing of the previous use remains)."""
+    with reused.lock:
+        record = reused.message
+        record.t_ns, record.receiver, record.sender = t_ns, receiver, sender
+        record.rx_ticks, record.tx_ticks, record.data = rx_ticks, tx_ticks, data
+        return bytes(record.SerializeToString())
 
 
 class Recorder:
@@ -547,12 +593,19 @@ class Recorder:
             self._file.channel(topic, schema_name)
         self._file.flush(fsync=False)
         self._dut = DutClockMap()
-        self._queue: queue.SimpleQueue[object] = queue.SimpleQueue()
+        self._pose = _pose_message()
+        self._uwb = _Reused(s.UwbFrame())
+        self._setpoint = _Reused(s.Setpoint())
+        self._items: list[object] = []
+        """What callers handed over and the writer thread has not taken yet (guarded by _lock)."""
+        self._lock = threading.Lock()
+        self._handover = threading.Condition(self._lock)
         self._failure: BaseException | None = None
         self._closing = False
         self._written = 0
         self._flushed = 0
         self._flushes = 0
+        self._writer_cpu_s = 0.0
         self._pending = False
         self._next_flush_ns = FLUSH_PERIOD_NS
         self._last_log_time = clock.wall0_ns
@@ -578,7 +631,7 @@ class Recorder:
 
     @property
     def stats(self) -> RecorderStats:
-        return RecorderStats(self._written, self._flushed, self._flushes)
+        return RecorderStats(self._written, self._flushed, self._flushes, self._writer_cpu_s)
 
     def close(self) -> Path:
         """Finish, fsync and rename the file; return its final path. Idempotent."""
@@ -602,7 +655,8 @@ class Recorder:
         """True position of ``agent`` ("0xNN") in the world frame -> ``/truth/<agent>``."""
         t_ns, log_time = self._stamp(t_ns)
         topic = s.TRUTH_PREFIX + _agent("agent", agent)
-        self._put((topic, s.POSE, log_time, log_time, _pose(log_time, _vector("xyz", xyz, finite=True))))
+        data = _pose(self._pose, log_time, _vector("xyz", xyz, finite=True))
+        self._put((topic, s.POSE, log_time, log_time, data))
 
     def event(self, t_ns: int, name: str, message: str, level: str = "INFO") -> None:
         """A scenario or bench event -> ``/events`` (foxglove.Log; ``name`` is the source)."""
@@ -623,26 +677,16 @@ class Recorder:
     def injected(self, t_ns: int, receiver: str, sender: str, rx_ticks: int, data: bytes) -> None:
         """A frame the bench injected into the DUT, with its DUT rx stamp -> ``/uwb/injected``."""
         t_ns, log_time = self._stamp(t_ns)
-        record = s.UwbFrame(
-            t_ns=t_ns,
-            receiver=_device("receiver", receiver),
-            sender=_device("sender", sender),
-            rx_ticks=_uint("rx_ticks", rx_ticks, 40),
-            data=_frame("data", data),
-        )
-        self._put((s.INJECTED, s.UWB_FRAME, log_time, log_time, bytes(record.SerializeToString())))
+        data = _uwb_frame(self._uwb, t_ns, _device("receiver", receiver), _device("sender", sender),
+                          _uint("rx_ticks", rx_ticks, 40), 0, _frame("data", data))
+        self._put((s.INJECTED, s.UWB_FRAME, log_time, log_time, data))
 
     def dut_p2p(self, t_ns: int, sender: str, tx_ticks: int, data: bytes) -> None:
         """A P2P frame the DUT transmitted, with its DW1000 tx stamp -> ``/dut/p2p_tx``."""
         t_ns, log_time = self._stamp(t_ns)
-        record = s.UwbFrame(
-            t_ns=t_ns,
-            receiver=BROADCAST,
-            sender=_agent("sender", sender),
-            tx_ticks=_uint("tx_ticks", tx_ticks, 40),
-            data=_frame("data", data),
-        )
-        self._put((s.DUT_P2P, s.UWB_FRAME, log_time, log_time, bytes(record.SerializeToString())))
+        data = _uwb_frame(self._uwb, t_ns, BROADCAST, _agent("sender", sender), 0,
+                          _uint("tx_ticks", tx_ticks, 40), _frame("data", data))
+        self._put((s.DUT_P2P, s.UWB_FRAME, log_time, log_time, data))
 
     def log_sample(self, t_ns: int, block: str, dut_time_ms: int, values: Mapping[str, float]) -> None:
         """One sample of a DUT log block -> ``/dut/log/<block>``; keys are "group.name"."""
@@ -651,10 +695,9 @@ class Recorder:
         stamp = _uint("dut_time_ms", dut_time_ms, 32)
         if not isinstance(values, Mapping) or not values:
             raise RecordInputError("values", "must be a non-empty mapping of 'group.name' to number")
+        _log_keys(tuple(values))
         checked = {
-            _text("values key", key, _LOG_KEY, "'group.name'"): (
-                value if type(value) is float else _real(f"values[{key}]", value, finite=False)
-            )
+            key: value if type(value) is float else _real(f"values[{key}]", value, finite=False)
             for key, value in values.items()
         }
         publish_time = self.clock.wall0_ns + self._dut_time(t_ns, stamp * 1_000_000)
@@ -689,14 +732,16 @@ class Recorder:
         if not integral or mode not in s.SETPOINT_MODES:
             raise RecordInputError("mode", f"{mode!r} is not one of 0 (none), 1 (position), 2 (velocity)")
         stamp = _uint("dut_time_us", dut_time_us, 64)
-        record = s.Setpoint(
-            t_ns=t_ns, seq=_uint("seq", seq, 32), dut_time_us=stamp, mode=int(mode),
-            x=_real("x", x, finite=False), y=_real("y", y, finite=False), z=_real("z", z, finite=False),
-            vx=_real("vx", vx, finite=False), vy=_real("vy", vy, finite=False),
-            vz=_real("vz", vz, finite=False),
-        )
+        values = (_uint("seq", seq, 32), _real("x", x, finite=False), _real("y", y, finite=False),
+                  _real("z", z, finite=False), _real("vx", vx, finite=False), _real("vy", vy, finite=False),
+                  _real("vz", vz, finite=False))
+        with self._setpoint.lock:  # every field set, so nothing of the previous setpoint remains
+            record = self._setpoint.message
+            record.t_ns, record.dut_time_us, record.mode = t_ns, stamp, int(mode)
+            record.seq, record.x, record.y, record.z, record.vx, record.vy, record.vz = values
+            data = bytes(record.SerializeToString())
         publish_time = self.clock.wall0_ns + self._dut_time(t_ns, stamp * 1_000)
-        self._put((s.SETPOINT, s.SETPOINT_MSG, log_time, publish_time, bytes(record.SerializeToString())))
+        self._put((s.SETPOINT, s.SETPOINT_MSG, log_time, publish_time, data))
 
     def estimate(self, t_ns: int, xyz: Sequence[float], dut_time_ms: int | None = None) -> None:
         """The DUT's own position estimate (Foxglove convenience) -> ``/dut/estimate``."""
@@ -706,7 +751,7 @@ class Recorder:
         if dut_time_ms is not None:
             dut_ns = _uint("dut_time_ms", dut_time_ms, 32) * 1_000_000
             publish_time = self.clock.wall0_ns + self._dut_time(t_ns, dut_ns)
-        self._put((s.ESTIMATE, s.POSE, log_time, publish_time, _pose(publish_time, position)))
+        self._put((s.ESTIMATE, s.POSE, log_time, publish_time, _pose(self._pose, publish_time, position)))
 
     def health(
         self,
@@ -826,12 +871,18 @@ class Recorder:
         self._raise_failure()
         if self._closing:
             raise RecorderError(f"{self._file.final}: the recorder is closed")
-        self._queue.put(item)
+        with self._lock:  # the condition's own lock (taken without the condition's Python-level wrapper)
+            items = self._items
+            items.append(item)
+            if len(items) >= WAKE_BATCH or type(item) is not tuple:  # a batch, or a flush/metadata/...
+                self._handover.notify()
 
     def _close(self, reason: str | None) -> Path:
         if not self._closing:
             self._closing = True
-            self._queue.put(_Stop(reason))
+            with self._handover:
+                self._items.append(_Stop(reason))
+                self._handover.notify()
         self._thread.join()
         self._raise_failure()
         return self._file.final
@@ -854,29 +905,37 @@ class Recorder:
                 self._flush_done.notify_all()
 
     def _loop(self) -> None:
+        idle_since = time.monotonic()
+        cpu0 = time.thread_time()
         while True:
-            try:
-                item = self._queue.get(timeout=IDLE_FLUSH_S)
-            except queue.Empty:
+            self._writer_cpu_s = time.thread_time() - cpu0
+            with self._handover:
+                if not self._items:
+                    self._handover.wait(WRITER_PERIOD_S)
+                items, self._items = self._items, []
+            if not items:
                 if not threading.main_thread().is_alive():  # the program ended without closing us
                     self._finish(_Stop("the program ended without closing the recorder"))
                     return
-                if self._idle_flush and self._pending:
+                if self._idle_flush and self._pending and time.monotonic() - idle_since >= IDLE_FLUSH_S:
                     self._flush(fsync=False)
                 continue
-            if type(item) is tuple:
-                self._write(*item)
-            elif isinstance(item, _Flush):
-                self._flush(item.fsync)
-            elif isinstance(item, _Metadata):
-                self._file.metadata(item.name, item.data)
-                self._pending = True
-            elif isinstance(item, _Attachment):
-                self._file.attachment(item.name, item.media_type, item.data, item.log_time)
-                self._pending = True
-            elif isinstance(item, _Stop):
-                self._finish(item)
-                return
+            idle_since = time.monotonic()
+            for item in items:
+                if type(item) is tuple:
+                    self._write(*item)
+                elif isinstance(item, _Flush):
+                    self._flush(item.fsync)
+                elif isinstance(item, _Metadata):
+                    self._file.metadata(item.name, item.data)
+                    self._pending = True
+                elif isinstance(item, _Attachment):
+                    self._file.attachment(item.name, item.media_type, item.data, item.log_time)
+                    self._pending = True
+                elif isinstance(item, _Stop):
+                    self._finish(item)
+                    self._writer_cpu_s = time.thread_time() - cpu0
+                    return
 
     def _write(self, topic: str, schema_name: str, log_time: int, publish_time: int, data: bytes) -> None:
         t_ns = log_time - self.clock.wall0_ns

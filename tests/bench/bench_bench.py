@@ -7,7 +7,10 @@ exactly as ``hil run`` does it. Reported from that one run (host time, time.perf
 - real-time factor: virtual seconds per host second, DUT start, recording and budgets included;
   target >= 4x;
 - recorder overhead: host time the loop's thread spends in recorder calls (validation,
-  serialisation, queueing) over the rest of the run's host time; target <= 10 %;
+  serialisation, hand-over) over the rest of the run's host time; target <= 10 %. Printed beside
+  it, because it is not in that figure: the CPU time of the recorder's writer thread (MCAP
+  records, compression), which holds the GIL for most of it, and the share of the run both
+  together take;
 - budget evaluation: host time to open the run's 60 s recording and judge every budget on it.
 """
 
@@ -32,6 +35,7 @@ def main() -> None:
         if result.failure:
             raise SystemExit(f"bench_bench: {result.failure}")
         overhead = result.recorder_s / (result.host_s - result.recorder_s)
+        recording = result.recorder_s + result.recorder_writer_s
         size = result.path.stat().st_size
         started = time.perf_counter()
         results = evaluate(Recording.open(result.path), load_budget_dir())
@@ -41,6 +45,8 @@ def main() -> None:
           f"{result.host_s:.2f} s host; target >= {RTF_TARGET:g}x)")
     print(f"  recorder overhead  {overhead * 100:6.1f} %   ({result.recorder_s:.2f} s host in recorder "
           f"calls; target <= {OVERHEAD_TARGET * 100:g} %)")
+    print(f"  writer thread      {result.recorder_writer_s:6.2f} s   CPU; with the calls, recording takes "
+          f"{recording / result.host_s * 100:.0f} % of the run's host time")
     print(f"  budget evaluation  {judged:6.2f} s   ({len(results)} budgets judged on the 60 s recording)")
 
 

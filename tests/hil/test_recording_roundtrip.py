@@ -335,3 +335,28 @@ def test_dut_clock_map_keeps_the_lowest_latency_and_notices_a_reboot() -> None:
     assert clock.map(40_000_000, 4_034_000_000) == 39_000_000  # higher latency: offset kept
     assert clock.map(2_000_000_000, 3_000_000) == 2_000_000_000  # DUT clock went back 4 s: rebooted
     assert (clock.restarts, clock.samples, clock.offset_ns) == (1, 4, 2_000_000_000 - 3_000_000)
+
+
+def test_messages_of_one_kind_carry_nothing_over_from_the_previous_one(tmp_path: Path) -> None:
+    """The recorder serializes through one reused message per kind: every field of each message is
+    its own (an injected frame has no tx stamp, a DUT frame no rx stamp, setpoints replace all)."""
+    path = tmp_path / "reuse.mcap"
+    frame = bytes(range(30))
+    with Recorder(path, PROVENANCE, virtual_clock(), idle_flush=False) as rec:
+        rec.injected(1_000, "0x26", "A3", 5, frame)
+        rec.dut_p2p(2_000, "0x26", 7, frame[:20])
+        rec.injected(3_000, "0x26", "0x2A", 9, frame[:25])
+        rec.truth(4_000, "0x26", (1.0, -2.0, 0.5))
+        rec.truth(5_000, "0x2A", (0.0, 0.0, 0.0))
+        rec.setpoint(6_000, seq=1, dut_time_us=10, mode=2, x=0.0, y=0.0, z=1.0, vx=0.5, vy=-0.5, vz=0.0)
+        rec.setpoint(7_000, seq=2, dut_time_us=20, mode=1, x=1.0, y=2.0, z=1.5, vx=0.0, vy=0.0, vz=0.0)
+    recording = Recording.open(path)
+    injected = [(f.t_ns, f.sender, f.rx_ticks, f.tx_ticks, f.data) for f in recording.injected()]
+    assert injected == [(1_000, "A3", 5, 0, frame), (3_000, "0x2A", 9, 0, frame[:25])]
+    p2p = [(f.t_ns, f.receiver, f.rx_ticks, f.tx_ticks, f.data) for f in recording.dut_p2p()]
+    assert p2p == [(2_000, "*", 0, 7, frame[:20])]
+    _, xyz = recording.truth("0x2A")
+    assert xyz.tolist() == [[0.0, 0.0, 0.0]]
+    setpoints = recording.setpoints()
+    assert setpoints["seq"].tolist() == [1, 2] and setpoints["mode"].tolist() == [2, 1]
+    assert setpoints["vx"].tolist() == [0.5, 0.0] and setpoints["x"].tolist() == [0.0, 1.0]
