@@ -195,10 +195,10 @@ class Swarm:
         """Set the DUT's true position (the bench's plant integrates it)."""
         if self._dut < 0:
             raise ValueError("set_dut_position: this swarm has no DUT (dut_index is None)")
-        point = np.asarray(position, dtype=np.float64)
-        if point.shape != (3,) or not np.isfinite(point).all():
+        point = [float(v) for v in position] if len(position) == 3 else []
+        if len(point) != 3 or not all(math.isfinite(v) for v in point):
             raise ValueError(f"position: must be 3 finite numbers, got {position}")
-        self._p[3 * self._dut:3 * self._dut + 3] = point.tolist()
+        self._p[3 * self._dut:3 * self._dut + 3] = point
 
     def positions(self) -> FloatArray:
         """N x 3 true positions at the latest ``step_to`` time."""

@@ -123,9 +123,12 @@ class Plant:
         """(position, velocity) at ``t_s``: from the kept steps, the committed state, or predicted."""
         t = max(0.0, t_s)
         k = math.floor(t / self._dt + _EPS)
-        if k < self._k:
+        ahead = k - self._k
+        if ahead < 0:
             step = self._kept(k)
             pos, vel, command = step.pos, step.vel, step.command
+        elif ahead < len(self._ahead):  # predicted already (the world asks for every frame)
+            pos, vel, _, command = self._ahead[ahead]
         else:
             pos, vel, command = self._predicted(k)
         h = t - k * self._dt
