@@ -6,7 +6,8 @@ the numbers, because a real-time link that falls behind corrupts every timing fi
 Needed, per second (upper estimates: every frame on the air is assumed received):
 
 - down: TDoA3 anchor frames (each anchor at 400 / (n + 1) Hz clamped to 20-50 Hz, with n - 1
-  remote entries of 8 bytes: 1 + ceil((22 + 8 r - 19) / 28) packets each), one packet per P2P
+  remote entries of 8 bytes and its position, in as many packets as the link encoder makes of
+  it: 2 for 4 anchors, 3 for 8), one packet per P2P
   frame of each emulated neighbour, an ADVANCE per lockstep window, IDEAL_POS per window;
 - up: an ACK per lockstep window, one packet per log-block sample, a SETPOINT per law run (p2p
   mode: per P2P frame received; hybrid: per UWB event), a UWB_TX per DUT transmission.
@@ -14,16 +15,13 @@ Needed, per second (upper estimates: every frame on the air is assumed received)
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 from emulator.anchor_radio import tx_frequency_hz
+from emulator.codecs.tdoa3 import REMOTE_MAX_COUNT, pack_frame
 from emulator.scenario import Scenario
-from hil.link.frames import CONT_DATA, MTU, UWB_RX_HEADER
+from hil.link.frames import UwbRx, encode
 
-REMOTE_ENTRY_BYTES = 8
-ANCHOR_BODY_BASE = 22
-"""Form-1 body of a TDoA3 frame without remote entries (id, header, LPP position)."""
 THESIS_P2P_HZ = 500.0
 """P2P frames/s of one agent under the fork's "on every radio event" policy (the emulator measures
 370-430/s per agent with 2-4 drones; rounded up)."""
@@ -69,9 +67,10 @@ def link_kind(uri: str) -> str:
 
 
 def anchor_packets(anchors: int) -> int:
-    """Link packets of one TDoA3 frame of a layout with ``anchors`` anchors (form 1)."""
-    body = ANCHOR_BODY_BASE + REMOTE_ENTRY_BYTES * (anchors - 1)
-    return 1 + math.ceil(max(0, body - (MTU - UWB_RX_HEADER)) / CONT_DATA)
+    """Link packets of the longest TDoA3 frame of a layout with ``anchors`` anchors: an entry with
+    distance for each other anchor (at most 8) and the position."""
+    remotes = [(i, 0, 0, 0) for i in range(1, min(anchors - 1, REMOTE_MAX_COUNT) + 1)]
+    return len(encode(UwbRx(pack_frame(0, 0, 0, remotes, (0.0, 0.0, 0.0)), 0, 0), 0))
 
 
 def needed(scenario: Scenario, uri: str, window_s: float | None, log_hz: float,

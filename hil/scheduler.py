@@ -117,10 +117,11 @@ class _Base:
         self._cursor = self.link.mark()
         return result
 
-    def _send_frame(self, frame: bytes, rx_ticks: int, dt_us: int) -> None:
-        self.link.send(lf.UwbRx(frame, rx_ticks, dt_us))
+    def _frame_packets(self, frame: bytes, rx_ticks: int, dt_us: int) -> list[bytes]:
+        """The packets of one UWB_RX, counted as sent (for the ACK's frames and frames_crc)."""
         self._sent += 1
         self._crc = zlib.crc32(frame, self._crc)
+        return self.link.uwb_rx_packets(frame, rx_ticks, dt_us)
 
     def _wait(self, attempt: Callable[[], R], t_s: float) -> R:
         """Retry ``attempt`` (which times out after ACK_POLL_S) until ACK_TIMEOUT_S, checking the DUT."""
@@ -186,8 +187,10 @@ class LockstepScheduler(_Base):
             raise DutLinkLostError(self._now_s, reason)
         base_us = self.dut_us(self._now_s)
         end_us = self.dut_us(t_end_s)
+        packets: list[bytes] = []
         for r in frames:
-            self._send_frame(r.frame, r.rx_ticks, max(0, self.dut_us(r.t_s) - base_us))
+            packets += self._frame_packets(r.frame, r.rx_ticks, max(0, self.dut_us(r.t_s) - base_us))
+        self.link.send_packets(packets)
         if ideal is not None:
             self.link.send(lf.IdealPos(0, ideal[0], ideal[1]))
         at = self._cursor
@@ -233,7 +236,7 @@ class RealtimeScheduler(_Base):
             self.link.send(lf.IdealPos(0, ideal[0], ideal[1]))
         for r in frames:
             worst = max(worst, self._until(r.t_s))
-            self._send_frame(r.frame, r.rx_ticks, 0)
+            self.link.send_packets(self._frame_packets(r.frame, r.rx_ticks, 0))
         self._until(t_end_s)
         events, _ = self._collect(until_ack=False)
         window = Window(t_end_s, events, None)

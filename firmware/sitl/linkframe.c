@@ -19,6 +19,9 @@ static const uint8_t p2p_template[LINK_MAC_HEADER_LEN] = {
   0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00,
   0x00, 0x00, 0x00, 0xCF, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00};
 #define SOURCE_ID_OFFSET 13u
+#define TDOA3_TYPE 0x30u     /* first MAC payload byte of a TDoA3 anchor packet */
+#define POSITION_TAIL 12u    /* the three float32 after the LPP header F0 01 */
+#define TDOA3_ELIDED 3u      /* form 3 leaves out the type byte and F0 01 */
 
 static float get_f32(const uint8_t *p)
 {
@@ -45,13 +48,20 @@ static bool header_matches(const uint8_t *frame, const uint8_t *tmpl)
   return true;
 }
 
+/* The MAC payload starts with the TDoA3 type and ends with the 14-byte LPP position F0 01 x y z. */
+static bool is_tdoa3_with_position(const uint8_t *frame, size_t len)
+{
+  return len >= LINK_MAC_HEADER_LEN + TDOA3_ELIDED + POSITION_TAIL && frame[LINK_MAC_HEADER_LEN] == TDOA3_TYPE &&
+         frame[len - POSITION_TAIL - 2u] == 0xF0u && frame[len - POSITION_TAIL - 1u] == 0x01u;
+}
+
 uint8_t link_frame_form(const uint8_t *frame, size_t len)
 {
   if (len <= LINK_MAC_HEADER_LEN) {
     return LINK_FORM_RAW;
   }
   if (header_matches(frame, anchor_template)) {
-    return LINK_FORM_ANCHOR;
+    return is_tdoa3_with_position(frame, len) ? LINK_FORM_TDOA3 : LINK_FORM_ANCHOR;
   }
   if (header_matches(frame, p2p_template)) {
     return LINK_FORM_P2P;
@@ -63,6 +73,9 @@ static bool body_len_ok(uint8_t form, size_t body_len)
 {
   if (form == LINK_FORM_RAW) {
     return body_len >= LINK_MAC_HEADER_LEN + 1u && body_len <= LINK_FRAME_MAX;
+  }
+  if (form == LINK_FORM_TDOA3) {
+    return body_len >= 1u + POSITION_TAIL && body_len <= ELIDED_BODY_MAX - TDOA3_ELIDED;
   }
   return (form == LINK_FORM_ANCHOR || form == LINK_FORM_P2P) && body_len >= 2u &&
          body_len <= ELIDED_BODY_MAX;
@@ -77,10 +90,38 @@ size_t link_frame_rebuild(uint8_t form, const uint8_t *body, size_t body_len, ui
     memcpy(out, body, body_len);
     return body_len;
   }
-  memcpy(out, form == LINK_FORM_ANCHOR ? anchor_template : p2p_template, LINK_MAC_HEADER_LEN);
+  memcpy(out, form == LINK_FORM_P2P ? p2p_template : anchor_template, LINK_MAC_HEADER_LEN);
   out[SOURCE_ID_OFFSET] = body[0];
+  if (form == LINK_FORM_TDOA3) {
+    size_t range = body_len - 1u - POSITION_TAIL;
+    uint8_t *p = out + LINK_MAC_HEADER_LEN;
+    p[0] = TDOA3_TYPE;
+    memcpy(p + 1, body + 1, range);
+    p[1 + range] = 0xF0u;
+    p[2 + range] = 0x01u;
+    memcpy(p + 3 + range, body + 1 + range, POSITION_TAIL);
+    return LINK_MAC_HEADER_LEN + body_len + TDOA3_ELIDED - 1u;
+  }
   memcpy(out + LINK_MAC_HEADER_LEN, body + 1, body_len - 1u);
   return LINK_MAC_HEADER_LEN + body_len - 1u;
+}
+
+/* The message body of a frame of the given form (the inverse of link_frame_rebuild); its length. */
+static size_t elide(uint8_t form, const uint8_t *frame, size_t len, uint8_t *body)
+{
+  if (form == LINK_FORM_RAW) {
+    memcpy(body, frame, len);
+    return len;
+  }
+  body[0] = frame[SOURCE_ID_OFFSET];
+  if (form == LINK_FORM_TDOA3) {
+    size_t range = len - LINK_MAC_HEADER_LEN - TDOA3_ELIDED - POSITION_TAIL;
+    memcpy(body + 1, frame + LINK_MAC_HEADER_LEN + 1u, range);
+    memcpy(body + 1 + range, frame + len - POSITION_TAIL, POSITION_TAIL);
+    return 1u + range + POSITION_TAIL;
+  }
+  memcpy(body + 1, frame + LINK_MAC_HEADER_LEN, len - LINK_MAC_HEADER_LEN);
+  return len - LINK_MAC_HEADER_LEN + 1u;
 }
 
 /* --- receiving --- */
@@ -103,7 +144,7 @@ static void add_err(link_rx_result_t *res, uint8_t code, uint8_t type, uint8_t e
 
 static bool is_uwb_start(uint8_t type)
 {
-  return type >= LINK_T_UWB_RX && type <= LINK_T_UWB_RX + LINK_FORM_P2P;
+  return type >= LINK_T_UWB_RX && type <= LINK_T_UWB_RX + LINK_FORM_TDOA3;
 }
 
 static void finish(link_rx_t *rx, uint8_t seq, link_rx_result_t *res)
@@ -359,15 +400,7 @@ void link_tx_uwb(link_tx_t *tx, const uint8_t *frame, size_t len, uint64_t tx_ti
   }
   uint8_t form = link_frame_form(frame, len);
   uint8_t body[LINK_FRAME_MAX];
-  size_t body_len;
-  if (form == LINK_FORM_RAW) {
-    memcpy(body, frame, len);
-    body_len = len;
-  } else {
-    body[0] = frame[SOURCE_ID_OFFSET];
-    memcpy(body + 1, frame + LINK_MAC_HEADER_LEN, len - LINK_MAC_HEADER_LEN);
-    body_len = len - LINK_MAC_HEADER_LEN + 1u;
-  }
+  size_t body_len = elide(form, frame, len, body);
   p[0] = (uint8_t)(LINK_T_UWB_TX + form);
   p[2] = (uint8_t)body_len;
   sitl_le_put(&p[3], tx_ticks, 5);

@@ -16,7 +16,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define LINK_VERSION 1u
+#define LINK_VERSION 2u
 #define LINK_MTU 30u
 #define LINK_TABLE_MAX 4096u
 #define LINK_FRAME_MAX 125u
@@ -38,7 +38,7 @@ enum {
   LINK_T_UWB_TX = 0x90,  /* + form */
 };
 
-enum { LINK_FORM_RAW = 0, LINK_FORM_ANCHOR = 1, LINK_FORM_P2P = 2 };
+enum { LINK_FORM_RAW = 0, LINK_FORM_ANCHOR = 1, LINK_FORM_P2P = 2, LINK_FORM_TDOA3 = 3 };
 
 enum {
   LINK_E_SEQ_GAP = 1,

@@ -54,12 +54,15 @@ static link_rx_result_t feed_hex(link_rx_t *rx, const char *hex)
   return res;
 }
 
-static const char *V_HELLO = "01 00 01 30 00 01";
+static const char *V_HELLO = "01 00 02 30 00 01";
 static const char *V_ADVANCE = "02 05 40 42 0f 00 00 00 00 00";
 static const char *V_P2P_FRAME = "0000000000000000000000000017cf000000000000f1f10000803f0000004000004040";
 static const char *V_P2P_RX = "12 07 0f 89 67 45 23 01 e8 03 00 17 f1 f1 00 00 80 3f 00 00 00 40 00 00 40 40";
-static const char *V_TDOA_1 = "11 c8 2c ff ff ff ff ff 00 00 00 03 30 09 44 33 22 11 03 00 85 dd cc bb aa 23 81 01 06 04";
-static const char *V_TDOA_2 = "7f c9 03 02 01 02 87 08 07 06 05 00 81 f0 01 00 00 c0 3f 00 00 00 c0 00 00 80 3e";
+static const char *V_TDOA_1 = "13 c8 29 ff ff ff ff ff 00 00 00 03 09 44 33 22 11 03 00 85 dd cc bb aa 23 81 01 06 04 03";
+static const char *V_TDOA_2 = "7f c9 02 01 02 87 08 07 06 05 00 81 00 00 c0 3f 00 00 00 c0 00 00 80 3e";
+/* the same frame without its position: form 1 */
+static const char *V_TDOA_NOPOS_1 = "11 c8 1e ff ff ff ff ff 00 00 00 03 30 09 44 33 22 11 03 00 85 dd cc bb aa 23 81 01 06 04";
+static const char *V_TDOA_NOPOS_2 = "7f c9 03 02 01 02 87 08 07 06 05 00 81";
 static const char *V_TDOA_FRAME =
   "41dc000000ff0000000000cfbc030000000000cfbc"
   "3009443322110300" "85ddccbbaa238101" "0604030201028708" "07060500" "81f0010000c03f000000c00000803e";
@@ -70,7 +73,7 @@ static void test_golden_downstream(void)
   link_rx_init(&rx);
   link_rx_result_t r = feed_hex(&rx, V_HELLO);
   CHECK(r.has_msg && r.nerr == 0 && r.msg.kind == LINK_MSG_HELLO);
-  CHECK_EQ(r.msg.version, 1);
+  CHECK_EQ(r.msg.version, 2);
   CHECK_EQ(r.msg.caps, 0x30);
   CHECK_EQ(r.msg.flags, LINK_HELLO_FLAG_LOCKSTEP);
 
@@ -99,7 +102,58 @@ static void test_golden_downstream(void)
   CHECK_EQ(r.msg.rx_ticks, 0xFFFFFFFFFFull);
   CHECK_EQ(r.msg.dt_us, 0);
   CHECK(r.msg.len == want_len && memcmp(r.msg.data, want, want_len) == 0);
+  CHECK_EQ(link_frame_form(want, want_len), LINK_FORM_TDOA3);
+
+  want_len -= 14; /* without the position */
+  link_rx_init(&rx);
+  r = feed_hex(&rx, V_TDOA_NOPOS_1);
+  CHECK(!r.has_msg && r.nerr == 0);
+  r = feed_hex(&rx, V_TDOA_NOPOS_2);
+  CHECK(r.has_msg && r.nerr == 0 && r.msg.kind == LINK_MSG_UWB);
+  CHECK(r.msg.len == want_len && memcmp(r.msg.data, want, want_len) == 0);
   CHECK_EQ(link_frame_form(want, want_len), LINK_FORM_ANCHOR);
+}
+
+/* Every form rebuilds the frame it was made of, byte for byte, at the edges of form 3's test. */
+static void test_form_round_trips(void)
+{
+  uint8_t frame[LINK_FRAME_MAX];
+  size_t n = unhex(V_TDOA_FRAME, frame);
+  uint8_t shortest[36];
+  memcpy(shortest, frame, 22);              /* anchor header + 0x30 */
+  memcpy(shortest + 22, frame + n - 14, 14); /* F0 01 x y z */
+  const struct {
+    const uint8_t *f;
+    size_t len;
+    uint8_t form;
+  } cases[] = {
+    {frame, n, LINK_FORM_TDOA3},
+    {frame, n - 14, LINK_FORM_ANCHOR},
+    {shortest, sizeof(shortest), LINK_FORM_TDOA3},
+    {shortest, sizeof(shortest) - 1, LINK_FORM_ANCHOR},
+  };
+  for (size_t k = 0; k < sizeof(cases) / sizeof(cases[0]); k++) {
+    CHECK_EQ(link_frame_form(cases[k].f, cases[k].len), cases[k].form);
+    capture_t c = {0};
+    link_tx_t tx;
+    link_tx_init(&tx, capture, &c);
+    link_tx_uwb(&tx, cases[k].f, cases[k].len, 7, 9);
+    CHECK(c.n >= 1 && c.pkt[0][0] == LINK_T_UWB_TX + cases[k].form);
+    uint8_t body[LINK_FRAME_MAX];
+    size_t got = c.len[0] - 13u;
+    memcpy(body, &c.pkt[0][13], got);
+    for (size_t i = 1; i < c.n; i++) {
+      memcpy(body + got, &c.pkt[i][2], c.len[i] - 2u);
+      got += c.len[i] - 2u;
+    }
+    CHECK_EQ(got, c.pkt[0][2]);
+    uint8_t back[LINK_FRAME_MAX];
+    size_t len = link_frame_rebuild(cases[k].form, body, got, back);
+    CHECK(len == cases[k].len && memcmp(back, cases[k].f, len) == 0);
+  }
+  uint8_t twelve[12] = {0};
+  uint8_t out[LINK_FRAME_MAX];
+  CHECK_EQ(link_frame_rebuild(LINK_FORM_TDOA3, twelve, sizeof(twelve), out), 0); /* body 12 < 13 */
 }
 
 static void test_golden_upstream(void)
@@ -108,7 +162,7 @@ static void test_golden_upstream(void)
   link_tx_t tx;
   link_tx_init(&tx, capture, &c);
   link_tx_hello_ack(&tx, 0x3F, LINK_HELLO_FLAG_LOCKSTEP, 0x26, 123456);
-  CHECK(packet_is(&c, 0, "81 00 01 3f 00 01 26 40 e2 01 00 00 00 00 00"));
+  CHECK(packet_is(&c, 0, "81 00 02 3f 00 01 26 40 e2 01 00 00 00 00 00"));
 
   uint8_t p2p[LINK_FRAME_MAX];
   size_t n = unhex("00000000000000000000000000" "26cf000000000000" "f1f1" "000000000000000000000000", p2p);
@@ -299,8 +353,8 @@ static void test_malformed(void)
   CHECK(r.nerr == 1 && r.err[0].code == LINK_E_MALFORMED);
   r = feed_hex(&rx, "11 06 6a 00 00 00 00 00 00 00 00"); /* elided body 106 > 105 */
   CHECK(r.nerr == 1 && r.err[0].code == LINK_E_MALFORMED);
-  r = feed_hex(&rx, "13 07 10 00 00 00 00 00 00 00 00"); /* form 3 */
-  CHECK(r.nerr == 1 && r.err[0].code == LINK_E_UNKNOWN_TYPE);
+  r = feed_hex(&rx, "13 07 0c 00 00 00 00 00 00 00 00"); /* form 3 body 12 < 13 */
+  CHECK(r.nerr == 1 && r.err[0].code == LINK_E_MALFORMED);
   r = feed_hex(&rx, "20 08 00 00");                 /* empty table */
   CHECK(r.nerr == 1 && r.err[0].code == LINK_E_MALFORMED);
   r = feed_hex(&rx, "20 09 01 10");                 /* table longer than 4096 */
@@ -366,6 +420,7 @@ int main(void)
   test_upstream_fragmentation();
   test_reassembly_faults();
   test_malformed();
+  test_form_round_trips();
   test_table_reassembly();
   return SITL_TEST_EXIT("test_linkframe");
 }

@@ -191,7 +191,7 @@ static void test_formation_in_lockstep(void)
   sitl_handle(&s, &pk);
 
   cap.n = 0;
-  send_hello(LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT, LINK_HELLO_FLAG_LOCKSTEP, 1);
+  send_hello(LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT, LINK_HELLO_FLAG_LOCKSTEP, LINK_VERSION);
   const crtp_packet_t *ack = find_app(0, LINK_T_HELLO_ACK, NULL);
   CHECK(ack != NULL && ack->size == 15);
   if (ack != NULL) {
@@ -399,7 +399,7 @@ static void test_link_errors(void)
   CHECK_EQ(sitl_init(&s, 0x26, 1, out), 0);
   cap.n = 0;
   /* ADVANCE in real time: NOT_LOCKSTEP and an ACK anyway (the bench never waits forever) */
-  send_hello(0, 0, 1);
+  send_hello(0, 0, LINK_VERSION);
   send_advance(10);
   const crtp_packet_t *err = find_app(0, LINK_T_ERROR, NULL);
   CHECK(err != NULL && err->data[2] == LINK_E_NOT_LOCKSTEP);
@@ -413,7 +413,7 @@ static void test_link_errors(void)
   CHECK(err != NULL && err->data[2] == LINK_E_VERSION);
   CHECK(!s.lockstep);
   /* a full queue: QUEUE_FULL for the 513th frame */
-  send_hello(0, LINK_HELLO_FLAG_LOCKSTEP, 1);
+  send_hello(0, LINK_HELLO_FLAG_LOCKSTEP, LINK_VERSION);
   cap.n = 0;
   uint8_t f[FC_P2P_FRAME_LEN];
   size_t n = p2p_frame(0x17, 0, 0, 0, f);
@@ -426,7 +426,7 @@ static void test_link_errors(void)
   CHECK_EQ(s.n.queue_full, 1);
   CHECK_EQ(s.frames, SITL_EVQ_CAP);
   /* a HELLO drops what was queued */
-  send_hello(0, LINK_HELLO_FLAG_LOCKSTEP, 1);
+  send_hello(0, LINK_HELLO_FLAG_LOCKSTEP, LINK_VERSION);
   CHECK_EQ(s.queue.count, 0);
   /* TDoA3 frames: decoded ones reach the engine, malformed ones are counted */
   uint8_t tdoa[21 + 7] = {0x41, 0xDC};

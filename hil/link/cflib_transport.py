@@ -76,6 +76,10 @@ class AppLink:
         """The numbered packets of ``msg`` (consumes sequence numbers; see :meth:`send_packets`)."""
         return self._sender.packets(msg)
 
+    def uwb_rx_packets(self, frame: bytes, rx_ticks: int, dt_us: int) -> list[bytes]:
+        """``packets(UwbRx(frame, rx_ticks, dt_us))``, without building the message (the bench's hot path)."""
+        return self._sender.uwb_rx(frame, rx_ticks, dt_us)
+
     def send_packets(self, packets: Sequence[bytes]) -> None:
         """Sends raw app-channel payloads as given (tests drop or reorder them on purpose): the packets
         ``cf.appchannel.send_packet`` would build, handed to ``cf.send_packet`` directly."""

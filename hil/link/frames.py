@@ -21,7 +21,7 @@ from typing import Literal
 from emulator.codecs.mac import MAC_HEADER_LEN, MacHeader, anchor_header_bytes, cf_address
 from emulator.errors import DecodeError
 
-LINK_VERSION = 1
+LINK_VERSION = 2
 MTU = 30
 """APPCHANNEL_MTU: the largest app-channel payload."""
 CONT_DATA = MTU - 2
@@ -31,6 +31,14 @@ MAX_ADVANCE_US = 600_000_000
 FRAME_MAX = 125
 """Longest UWB frame without its 2-byte FCS."""
 ELIDED_BODY_MAX = FRAME_MAX - MAC_HEADER_LEN + 1
+TDOA3_TYPE = 0x30
+"""First MAC payload byte of a TDoA3 anchor packet (emulator.codecs.tdoa3.PACKET_TYPE_TDOA3)."""
+LPP_POSITION = b"\xf0\x01"
+"""LPP header and type that start the 14-byte anchor position appended to a TDoA3 packet."""
+POSITION_TAIL = 12
+"""The three float32 after ``LPP_POSITION``."""
+TDOA3_ELIDED = 3
+"""Bytes form 3 leaves out of the MAC payload: the type byte and the LPP header and type."""
 UWB_RX_HEADER = 11
 UWB_TX_HEADER = 13
 TABLE_HEADER = 4
@@ -60,6 +68,7 @@ class Form(enum.IntEnum):
     RAW = 0
     ANCHOR = 1
     P2P = 2
+    TDOA3 = 3
 
 
 class ErrorCode(enum.IntEnum):
@@ -244,12 +253,19 @@ def _header_matches(frame: bytes, template: bytes) -> bool:
     )
 
 
+def _is_tdoa3_with_position(frame: bytes) -> bool:
+    """The MAC payload starts with the TDoA3 type and ends with the 14-byte LPP position."""
+    return (len(frame) >= MAC_HEADER_LEN + 1 + len(LPP_POSITION) + POSITION_TAIL
+            and frame[MAC_HEADER_LEN] == TDOA3_TYPE
+            and frame[-POSITION_TAIL - 2 : -POSITION_TAIL] == LPP_POSITION)
+
+
 def frame_form(frame: bytes) -> Form:
-    """The form an encoder uses: ANCHOR / P2P when the header matches that template exactly."""
+    """The form an encoder uses: TDOA3 / ANCHOR / P2P when the frame matches that template exactly."""
     if len(frame) <= MAC_HEADER_LEN:
         return Form.RAW
     if _header_matches(frame, anchor_header_bytes(0)):
-        return Form.ANCHOR
+        return Form.TDOA3 if _is_tdoa3_with_position(frame) else Form.ANCHOR
     if _header_matches(frame, _P2P_TEMPLATE):
         return Form.P2P
     return Form.RAW
@@ -261,17 +277,23 @@ def _check_frame(frame: bytes, field: str) -> None:
 
 
 def elide(frame: bytes) -> tuple[Form, bytes]:
-    """The message body of ``frame``: the whole frame (RAW) or source id + MAC payload."""
+    """The message body of ``frame``: the whole frame (RAW), source id + MAC payload (ANCHOR, P2P),
+    or source id + MAC payload without its type byte and its position's LPP header (TDOA3)."""
     _check_frame(frame, "frame")
     form = frame_form(frame)
     if form is Form.RAW:
         return form, bytes(frame)
-    return form, bytes([frame[SOURCE_ID_OFFSET]]) + bytes(frame[MAC_HEADER_LEN:])
+    source = bytes((frame[SOURCE_ID_OFFSET],))
+    if form is Form.TDOA3:
+        return form, source + frame[MAC_HEADER_LEN + 1 : -POSITION_TAIL - 2] + frame[-POSITION_TAIL:]
+    return form, source + bytes(frame[MAC_HEADER_LEN:])
 
 
 def _body_len_ok(form: int, body_len: int) -> bool:
     if form == Form.RAW:
         return MAC_HEADER_LEN + 1 <= body_len <= FRAME_MAX
+    if form == Form.TDOA3:
+        return 1 + POSITION_TAIL <= body_len <= ELIDED_BODY_MAX - TDOA3_ELIDED
     return form in (Form.ANCHOR, Form.P2P) and 2 <= body_len <= ELIDED_BODY_MAX
 
 
@@ -281,6 +303,9 @@ def rebuild(form: int, body: bytes) -> bytes:
         raise DecodeError("uwb.body_len", f"{len(body)} bytes is out of range for form {form}")
     if form == Form.RAW:
         return bytes(body)
+    if form == Form.TDOA3:
+        return (anchor_header_bytes(body[0]) + bytes((TDOA3_TYPE,)) + bytes(body[1:-POSITION_TAIL])
+                + LPP_POSITION + bytes(body[-POSITION_TAIL:]))
     if form == Form.ANCHOR:
         header = anchor_header_bytes(body[0])
     else:
@@ -291,63 +316,73 @@ def rebuild(form: int, body: bytes) -> bytes:
 # --- encoding ------------------------------------------------------------------------------------
 
 
-def _fragments(first_header: bytes, body: bytes) -> list[bytes]:
-    """Start packet (header with a placeholder seq byte) and CONT packets, seq bytes still 0."""
-    room = MTU - len(first_header)
-    packets = [first_header + body[:room]]
-    packets += [bytes([T.CONT, 0]) + body[k : k + CONT_DATA] for k in range(room, len(body), CONT_DATA)]
+Encoded = tuple[bytes, bytes]
+"""A message before fragmentation: its first packet's header (seq byte 0) and its body (b"" for a
+single-packet message, whose header is the whole packet)."""
+
+
+def _fragments(head: bytes, body: bytes, seq: int) -> list[bytes]:
+    """The start packet and the CONT packets of a message, numbered from ``seq`` (mod 256)."""
+    room = MTU - len(head)
+    packets = [bytes((head[0], seq & 0xFF)) + head[2:] + body[:room]]
+    for k in range(room, len(body), CONT_DATA):
+        seq += 1
+        packets.append(bytes((T.CONT, seq & 0xFF)) + body[k : k + CONT_DATA])
     return packets
 
 
-def _uwb_start(base: int, frame: bytes, stamp: int, when: bytes, field: str) -> tuple[bytes, bytes]:
+def _uwb_start(base: int, frame: bytes, stamp: int, when: bytes, field: str) -> Encoded:
     _uint(stamp, 40, f"{field}.ticks")
     form, body = elide(frame)
     return bytes([base + form, 0, len(body)]) + _le(stamp, 5) + when, body
 
 
-def _encode_down(msg: Down) -> list[bytes]:
+def _uwb_rx(frame: bytes, rx_ticks: int, dt_us: int) -> Encoded:
+    return _uwb_start(T.UWB_RX, frame, rx_ticks, _le(_uint(dt_us, 24, "uwb_rx.dt_us"), 3), "uwb_rx")
+
+
+def _encode_down(msg: Down) -> Encoded:
     match msg:
         case Hello(caps, lockstep, version):
             body = bytes([_uint(version, 8, "hello.version")]) + _le(_uint(caps, 16, "hello.caps"), 2)
-            return [bytes([T.HELLO, 0]) + body + bytes([1 if lockstep else 0])]
+            return bytes([T.HELLO, 0]) + body + bytes([1 if lockstep else 0]), b""
         case Advance(t_us):
-            return [bytes([T.ADVANCE, 0]) + _le(_uint(t_us, 64, "advance.t_us"), 8)]
+            return bytes([T.ADVANCE, 0]) + _le(_uint(t_us, 64, "advance.t_us"), 8), b""
         case IdealPos(dt_us, pos, vel):
             state = struct.pack("<3f3f", *_vec(pos, "ideal.pos"), *_vec(vel, "ideal.vel"))
-            return [bytes([T.IDEAL_POS, 0]) + _le(_uint(dt_us, 24, "ideal.dt_us"), 3) + state]
+            return bytes([T.IDEAL_POS, 0]) + _le(_uint(dt_us, 24, "ideal.dt_us"), 3) + state, b""
         case UwbRx(frame, rx_ticks, dt_us):
-            when = _le(_uint(dt_us, 24, "uwb_rx.dt_us"), 3)
-            return _fragments(*_uwb_start(T.UWB_RX, frame, rx_ticks, when, "uwb_rx"))
+            return _uwb_rx(frame, rx_ticks, dt_us)
         case Table(blob):
             if not 1 <= len(blob) <= TABLE_MAX:
                 raise ValueError(f"table.blob: 1..{TABLE_MAX} bytes, got {len(blob)}")
-            return _fragments(bytes([T.TABLE, 0]) + _le(len(blob), 2), bytes(blob))
+            return bytes([T.TABLE, 0]) + _le(len(blob), 2), bytes(blob)
 
 
-def _encode_up(msg: Up) -> list[bytes]:
+def _encode_up(msg: Up) -> Encoded:
     match msg:
         case HelloAck(version, caps, lockstep, radio_id, now_us):
             body = bytes([_uint(version, 8, "hello_ack.version")]) + _le(_uint(caps, 16, "hello_ack.caps"), 2)
             body += bytes([1 if lockstep else 0, _uint(radio_id, 8, "hello_ack.radio_id")])
-            return [bytes([T.HELLO_ACK, 0]) + body + _le(_uint(now_us, 64, "hello_ack.now_us"), 8)]
+            return bytes([T.HELLO_ACK, 0]) + body + _le(_uint(now_us, 64, "hello_ack.now_us"), 8), b""
         case Ack(t_us, frames, frames_crc, errors, queued, tx_count, sp_seq):
             body = struct.pack("<QIIHHII", t_us, frames, frames_crc, errors, queued, tx_count, sp_seq)
-            return [bytes([T.ACK, 0]) + body]
+            return bytes([T.ACK, 0]) + body, b""
         case TableResult(status, total_len):
-            return [bytes([T.TABLE_RESULT, 0]) + struct.pack("<bH", status, total_len)]
+            return bytes([T.TABLE_RESULT, 0]) + struct.pack("<bH", status, total_len), b""
         case ErrorReport(code, rx_type, expected_seq, rx_seq, errors):
             body = bytes([code, rx_type, expected_seq, rx_seq]) + _le(_uint(errors, 16, "error.errors"), 2)
-            return [bytes([T.ERROR, 0]) + body]
+            return bytes([T.ERROR, 0]) + body, b""
         case Setpoint(sp_seq, t_us, kind, status, z_hold, v, z_hold_m):
             head = _le(_uint(sp_seq, 32, "setpoint.sp_seq"), 4) + _le(_uint(t_us, 40, "setpoint.t_us"), 5)
             head += bytes([kind, status, 1 if z_hold else 0])
-            return [bytes([T.SETPOINT, 0]) + head + struct.pack("<3ff", *_vec(v, "setpoint.v"), z_hold_m)]
+            return bytes([T.SETPOINT, 0]) + head + struct.pack("<3ff", *_vec(v, "setpoint.v"), z_hold_m), b""
         case UwbTx(frame, tx_ticks, t_us):
             when = _le(_uint(t_us, 40, "uwb_tx.t_us"), 5)
-            return _fragments(*_uwb_start(T.UWB_TX, frame, tx_ticks, when, "uwb_tx"))
+            return _uwb_start(T.UWB_TX, frame, tx_ticks, when, "uwb_tx")
 
 
-def _encode_unnumbered(msg: Message) -> list[bytes]:
+def _encode_unnumbered(msg: Message) -> Encoded:
     if isinstance(msg, Hello | Advance | IdealPos | UwbRx | Table):
         return _encode_down(msg)
     if isinstance(msg, HelloAck | Ack | TableResult | ErrorReport | Setpoint | UwbTx):
@@ -359,10 +394,9 @@ def encode(msg: Message, seq: int) -> list[bytes]:
     """The packets of ``msg``, numbered from ``seq`` (mod 256). ValueError names a bad field."""
     _uint(seq, 8, "seq")
     try:
-        packets = _encode_unnumbered(msg)
+        return _fragments(*_encode_unnumbered(msg), seq)
     except struct.error as exc:
         raise ValueError(f"{type(msg).__name__}: {exc}") from exc
-    return [p[:1] + bytes([(seq + i) & 0xFF]) + p[2:] for i, p in enumerate(packets)]
 
 
 class Sender:
@@ -372,7 +406,13 @@ class Sender:
         self.seq = _uint(seq, 8, "seq")
 
     def packets(self, msg: Message) -> list[bytes]:
-        out = encode(msg, self.seq)
+        return self._numbered(encode(msg, self.seq))
+
+    def uwb_rx(self, frame: bytes, rx_ticks: int, dt_us: int) -> list[bytes]:
+        """``packets(UwbRx(frame, rx_ticks, dt_us))`` without building the message (the hot path)."""
+        return self._numbered(_fragments(*_uwb_rx(frame, rx_ticks, dt_us), self.seq))
+
+    def _numbered(self, out: list[bytes]) -> list[bytes]:
         self.seq = (self.seq + len(out)) & 0xFF
         return out
 
@@ -475,7 +515,7 @@ class Reassembler:
         if t == T.CONT:
             return self._cont(out, packet, expected)
         base = _UWB_BASE[self.direction]
-        is_start = base <= t <= base + Form.P2P or (t == T.TABLE and self.direction == DOWN)
+        is_start = base <= t <= base + Form.TDOA3 or (t == T.TABLE and self.direction == DOWN)
         if not is_start and t not in singles:
             self._error(out, ErrorCode.UNKNOWN_TYPE, t, expected, seq)
             return out

@@ -32,17 +32,20 @@ def tdoa3_vector() -> bytes:
 
 
 GOLDEN: list[tuple[lf.Message, int, list[str]]] = [
-    (lf.Hello(caps=0x30, lockstep=True), 0, ["01 00 01 30 00 01"]),
+    (lf.Hello(caps=0x30, lockstep=True), 0, ["01 00 02 30 00 01"]),
     (lf.Advance(1_000_000), 5, ["02 05 40 42 0f 00 00 00 00 00"]),
     (lf.UwbRx(P2P_17, 0x0123456789, 1000), 7,
      ["12 07 0f 89 67 45 23 01 e8 03 00 17 f1 f1 00 00 80 3f 00 00 00 40 00 00 40 40"]),
     (lf.UwbRx(tdoa3_vector(), 0xFFFFFFFFFF, 0), 200,
-     ["11 c8 2c ff ff ff ff ff 00 00 00 03 30 09 44 33 22 11 03 00 85 dd cc bb aa 23 81 01 06 04",
-      "7f c9 03 02 01 02 87 08 07 06 05 00 81 f0 01 00 00 c0 3f 00 00 00 c0 00 00 80 3e"]),
+     ["13 c8 29 ff ff ff ff ff 00 00 00 03 09 44 33 22 11 03 00 85 dd cc bb aa 23 81 01 06 04 03",
+      "7f c9 02 01 02 87 08 07 06 05 00 81 00 00 c0 3f 00 00 00 c0 00 00 80 3e"]),
+    (lf.UwbRx(tdoa3_vector()[:-14], 0xFFFFFFFFFF, 0), 200,
+     ["11 c8 1e ff ff ff ff ff 00 00 00 03 30 09 44 33 22 11 03 00 85 dd cc bb aa 23 81 01 06 04",
+      "7f c9 03 02 01 02 87 08 07 06 05 00 81"]),
     (lf.UwbTx(P2P_26, 0x10, 2500), 1,
      ["92 01 0f 10 00 00 00 00 c4 09 00 00 00 26 f1 f1 00 00 00 00 00 00 00 00 00 00 00 00"]),
     (lf.ErrorReport(lf.ErrorCode.SEQ_GAP, 0x7F, 3, 5, 1), 2, ["84 02 01 7f 03 05 01 00"]),
-    (lf.HelloAck(1, 0x3F, True, 0x26, 123456), 0, ["81 00 01 3f 00 01 26 40 e2 01 00 00 00 00 00"]),
+    (lf.HelloAck(2, 0x3F, True, 0x26, 123456), 0, ["81 00 02 3f 00 01 26 40 e2 01 00 00 00 00 00"]),
     (lf.Ack(1_000_000, 3, 0xDEADBEEF, 1, 0, 2, 7), 4,
      ["82 04 40 42 0f 00 00 00 00 00 03 00 00 00 ef be ad de 01 00 00 00 02 00 00 00 07 00 00 00"]),
     (lf.Setpoint(7, 999_500, lf.SetpointKind.VELOCITY, 1, True, (0.5, -0.25, 0.0), 1.5), 5,
@@ -84,26 +87,41 @@ def test_spec_type_table_lengths_match_the_decoder() -> None:
 
 
 def test_header_elision_forms() -> None:
-    assert lf.frame_form(tdoa3_vector()) is lf.Form.ANCHOR
+    assert lf.frame_form(tdoa3_vector()) is lf.Form.TDOA3
+    without_position = tdoa3_vector()[:-14]
+    assert lf.frame_form(without_position) is lf.Form.ANCHOR
+    tdoa2_like = tdoa3_vector()[:21] + b"\x22" + tdoa3_vector()[22:]  # another type byte: form 1
+    assert lf.frame_form(tdoa2_like) is lf.Form.ANCHOR
+    shortest = anchor_header_bytes(9) + b"\x30\xf0\x01" + bytes(12)  # the type and the position only
+    assert lf.frame_form(shortest) is lf.Form.TDOA3
+    assert lf.frame_form(shortest[:-1]) is lf.Form.ANCHOR
     assert lf.frame_form(P2P_17) is lf.Form.P2P
     hybrid = bytes(P2P_17[:5]) + b"\xff" + P2P_17[6:]   # a destination byte set: not the template
     assert lf.frame_form(hybrid) is lf.Form.RAW
-    for frame in (tdoa3_vector(), P2P_17, hybrid):
+    for frame in (tdoa3_vector(), without_position, tdoa2_like, shortest, shortest[:-1], P2P_17, hybrid):
         form, body = lf.elide(frame)
         assert lf.rebuild(form, body) == frame
     assert len(lf.elide(P2P_17)[1]) == 15
+    assert len(lf.elide(tdoa3_vector())[1]) == len(lf.elide(without_position)[1]) + 14 - 3
+    assert len(lf.elide(shortest)[1]) == 13
+    with pytest.raises(DecodeError, match=r"uwb\.body_len"):
+        lf.rebuild(lf.Form.TDOA3, bytes(12))
     with pytest.raises(DecodeError, match=r"uwb\.body_len"):
         lf.rebuild(lf.Form.ANCHOR, b"\x01")
     with pytest.raises(ValueError, match="frame"):
         lf.elide(bytes(21))
 
 
-@pytest.mark.parametrize(("remotes", "packets"), [(3, 2), (5, 3), (7, 4), (8, 4)])
-def test_anchor_frame_packet_counts(remotes: int, packets: int) -> None:
-    """§7: a TDoA3 anchor frame with r remotes (all with distance) and its position."""
-    payload = bytes([0x30, 1, 0, 0, 0, 0, remotes]) + bytes(8 * remotes) + bytes(14)
+@pytest.mark.parametrize(("remotes", "packets", "form1_packets"),
+                         [(3, 2, 2), (5, 3, 3), (7, 3, 4), (8, 4, 4)])
+def test_anchor_frame_packet_counts(remotes: int, packets: int, form1_packets: int) -> None:
+    """§7: a TDoA3 anchor frame with r remotes (all with distance) and its position (form 3); the
+    same bytes with anything but the LPP position at the end take form 1."""
+    payload = bytes([0x30, 1, 0, 0, 0, 0, remotes]) + bytes(8 * remotes) + b"\xf0\x01" + bytes(12)
     frame = anchor_header_bytes(4) + payload
     assert len(lf.encode(lf.UwbRx(frame, 1, 1), 0)) == packets
+    other_tail = frame[:-14] + bytes(14)
+    assert len(lf.encode(lf.UwbRx(other_tail, 1, 1), 0)) == form1_packets
 
 
 def test_table_fragments_and_limits() -> None:
@@ -192,11 +210,11 @@ def test_interrupted_malformed_unknown_and_resync() -> None:
     assert r.expected == 13
     assert codes(r.feed(b"\x55\x0d\x00")) == [lf.ErrorCode.UNKNOWN_TYPE]
     assert codes(r.feed(b"\x82\x0e" + bytes(28))) == [lf.ErrorCode.UNKNOWN_TYPE]  # upstream type downstream
-    assert codes(r.feed(b"\x13\x0f" + bytes(20))) == [lf.ErrorCode.UNKNOWN_TYPE]  # form 3
+    assert codes(r.feed(b"\x13\x0f\x0c" + bytes(20))) == [lf.ErrorCode.MALFORMED]  # form 3 body 12 < 13
     assert codes(r.feed(b"\x11\x10\x01" + bytes(9))) == [lf.ErrorCode.MALFORMED]  # elided body 1 < 2
     assert codes(r.feed(b"\x7f\x11" + bytes(40))) == [lf.ErrorCode.MALFORMED]     # longer than the MTU
     assert r.expected == 17
-    out = r.feed(bytes.fromhex("01 99 01 00 00 00"))
+    out = r.feed(bytes.fromhex("01 99 02 00 00 00"))
     assert out == [lf.Hello(caps=0, lockstep=False)] and r.expected == 0x9A
     up = lf.Reassembler(lf.UP)
     assert codes(up.feed(lf.encode(lf.Setpoint(1, 2, lf.SetpointKind.POSITION, 0, False, (1, 2, 3), 0), 0)[0]
@@ -214,6 +232,8 @@ def test_every_truncation_of_a_start_packet_is_malformed() -> None:
 
 frames_st = st.one_of(
     st.binary(min_size=1, max_size=104).map(lambda p: anchor_header_bytes(7) + p),
+    st.tuples(st.binary(max_size=89), st.binary(min_size=12, max_size=12)).map(  # form 3
+        lambda p: anchor_header_bytes(5) + b"\x30" + p[0] + b"\xf0\x01" + p[1]),
     st.binary(min_size=13, max_size=13).map(lambda p: P2P_17[:21] + b"\xf1" + p),
     st.binary(min_size=22, max_size=125),
 )

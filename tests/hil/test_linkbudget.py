@@ -12,9 +12,18 @@ from emulator.scenario import P2pSpec, load_scenario
 from hil import linkbudget as lb
 
 
-@pytest.mark.parametrize(("anchors", "packets"), [(4, 2), (6, 3), (8, 4), (9, 4)])
+@pytest.mark.parametrize(("anchors", "packets"), [(4, 2), (6, 3), (8, 3), (9, 4)])
 def test_packets_per_anchor_frame(anchors, packets):
+    """LINK_FRAMES.md §7 (form 3): 8 anchors take 3 packets per frame, 9 (8 entries) take 4."""
     assert lb.anchor_packets(anchors) == packets
+
+
+def test_the_spec_table_eight_anchors_four_neighbours():
+    sc = load_scenario("ral_drift", "with_ral")
+    sc = dataclasses.replace(sc, p2p=P2pSpec("rate", 50.0, 0.002))
+    need = lb.needed(sc, "radio://0/80/2M", None, log_hz=0.0, dut_tx_hz=0.0)
+    # 8 anchors, each hearing 7: 400/8 = 50 Hz, 3 packets each, plus 4 x 50 Hz P2P: 1400 down
+    assert need.down == pytest.approx(1400.0)
 
 
 def test_the_spec_table_four_anchors_three_neighbours():

@@ -27,7 +27,7 @@ def anchor_frame(anchor_id: int, remotes: int, seq: int = 1) -> bytes:
 
 def test_hello_round_trip(link: AppLink) -> None:
     ack = link.hello(caps=int(lf.Cap.TX_MIRROR | lf.Cap.SETPOINT), lockstep=True)
-    assert (ack.version, ack.caps, ack.lockstep, ack.radio_id) == (1, ALL_CAPS, True, 0x26)
+    assert (ack.version, ack.caps, ack.lockstep, ack.radio_id) == (lf.LINK_VERSION, ALL_CAPS, True, 0x26)
     again = link.hello(lockstep=False)
     assert not again.lockstep and again.now_us >= ack.now_us
 
@@ -37,7 +37,7 @@ def test_injection_is_byte_exact(scf: SyncCrazyflie, link: AppLink) -> None:
     log = LogCollector(scf.cf, "rx", 10, ["sitl.uwbRx", "sitl.tdoaBad", "sitl.otherRx", "tdoaEngine.stRx"])
     log.start()
     frames = [anchor_frame(a, 9, seq=a) for a in range(3)]           # 8 remotes: 4 packets each
-    frames += [anchor_frame(5, 0)]                                   # no remote: 2 packets
+    frames += [anchor_frame(5, 0)]                                   # no remote: 1 packet (form 3)
     frames += [p2p.encode_frame(p2p.P2pFrame(i, (0.5 * i, -1.0, 1.5))) for i in (0x17, 0x18)]
     frames += [bytes([0x41, 0x88]) + bytes(19) + b"\x22" + bytes(56)]  # another packet type, raw form
     assert sum(len(lf.encode(lf.UwbRx(f, 0, 0), 0)) for f in frames[:3]) == 12
