@@ -27,7 +27,7 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
-from typing import IO, Any
+from typing import IO
 
 from foxglove_schemas_protobuf.Log_pb2 import Log
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
@@ -526,40 +526,24 @@ class RecorderStats:
     GIL for most of it, so in one process it costs the callers' threads about as much."""
 
 
-class _Reused:
-    """One protobuf message reused for every serialization of its kind (fixed fields set once),
-    behind a lock: building a new message per call cost about three times as much."""
+class _PoseWriter:
+    """Serializes foxglove.PoseInFrame in frame "world" with identity orientation through one reused
+    message, behind a lock: building the nested message anew per call cost about twice as much
+    (for the flat bench messages, building anew costs no more than reusing)."""
 
-    def __init__(self, message: Any) -> None:
-        self.message = message
-        self.lock = threading.Lock()
+    def __init__(self) -> None:
+        self._message = PoseInFrame(frame_id="world")
+        self._message.pose.orientation.w = 1.0
+        self._lock = threading.Lock()
 
-
-def _pose_message() -> _Reused:
-    message = PoseInFrame(frame_id="world")
-    message.pose.orientation.w = 1.0
-    return _Reused(message)
-
-
-def _pose(reused: _Reused, stamp_ns: int, xyz: Sequence[float]) -> bytes:
-    """A foxglove.PoseInFrame in frame "world" with identity orientation."""
-    with reused.lock:
-        message = reused.message
-        stamp = message.timestamp
-        stamp.seconds, stamp.nanos = divmod(stamp_ns, 1_000_000_000)  # as FromNanoseconds, without its call
-        position = message.pose.position
-        position.x, position.y, position.z = xyz
-        return bytes(message.SerializeToString())
-
-
-def _uwb_frame(reused: _Reused, t_ns: int, receiver: str, sender: str, rx_ticks: int, tx_ticks: int,
-               data: bytes) -> bytes:
-    """A bench.UwbFrame (every field set, so nothing of the previous use remains)."""
-    with reused.lock:
-        record = reused.message
-        record.t_ns, record.receiver, record.sender = t_ns, receiver, sender
-        record.rx_ticks, record.tx_ticks, record.data = rx_ticks, tx_ticks, data
-        return bytes(record.SerializeToString())
+    def __call__(self, stamp_ns: int, xyz: Sequence[float]) -> bytes:
+        with self._lock:
+            message = self._message
+            stamp = message.timestamp
+            stamp.seconds, stamp.nanos = divmod(stamp_ns, 1_000_000_000)  # FromNanoseconds, without its call
+            position = message.pose.position
+            position.x, position.y, position.z = xyz
+            return bytes(message.SerializeToString())
 
 
 class Recorder:
@@ -593,9 +577,7 @@ class Recorder:
             self._file.channel(topic, schema_name)
         self._file.flush(fsync=False)
         self._dut = DutClockMap()
-        self._pose = _pose_message()
-        self._uwb = _Reused(s.UwbFrame())
-        self._setpoint = _Reused(s.Setpoint())
+        self._pose = _PoseWriter()
         self._items: list[object] = []
         """What callers handed over and the writer thread has not taken yet (guarded by _lock)."""
         self._lock = threading.Lock()
@@ -655,7 +637,7 @@ class Recorder:
         """True position of ``agent`` ("0xNN") in the world frame -> ``/truth/<agent>``."""
         t_ns, log_time = self._stamp(t_ns)
         topic = s.TRUTH_PREFIX + _agent("agent", agent)
-        data = _pose(self._pose, log_time, _vector("xyz", xyz, finite=True))
+        data = self._pose(log_time, _vector("xyz", xyz, finite=True))
         self._put((topic, s.POSE, log_time, log_time, data))
 
     def event(self, t_ns: int, name: str, message: str, level: str = "INFO") -> None:
@@ -677,16 +659,26 @@ class Recorder:
     def injected(self, t_ns: int, receiver: str, sender: str, rx_ticks: int, data: bytes) -> None:
         """A frame the bench injected into the DUT, with its DUT rx stamp -> ``/uwb/injected``."""
         t_ns, log_time = self._stamp(t_ns)
-        data = _uwb_frame(self._uwb, t_ns, _device("receiver", receiver), _device("sender", sender),
-                          _uint("rx_ticks", rx_ticks, 40), 0, _frame("data", data))
-        self._put((s.INJECTED, s.UWB_FRAME, log_time, log_time, data))
+        record = s.UwbFrame(
+            t_ns=t_ns,
+            receiver=_device("receiver", receiver),
+            sender=_device("sender", sender),
+            rx_ticks=_uint("rx_ticks", rx_ticks, 40),
+            data=_frame("data", data),
+        )
+        self._put((s.INJECTED, s.UWB_FRAME, log_time, log_time, bytes(record.SerializeToString())))
 
     def dut_p2p(self, t_ns: int, sender: str, tx_ticks: int, data: bytes) -> None:
         """A P2P frame the DUT transmitted, with its DW1000 tx stamp -> ``/dut/p2p_tx``."""
         t_ns, log_time = self._stamp(t_ns)
-        data = _uwb_frame(self._uwb, t_ns, BROADCAST, _agent("sender", sender), 0,
-                          _uint("tx_ticks", tx_ticks, 40), _frame("data", data))
-        self._put((s.DUT_P2P, s.UWB_FRAME, log_time, log_time, data))
+        record = s.UwbFrame(
+            t_ns=t_ns,
+            receiver=BROADCAST,
+            sender=_agent("sender", sender),
+            tx_ticks=_uint("tx_ticks", tx_ticks, 40),
+            data=_frame("data", data),
+        )
+        self._put((s.DUT_P2P, s.UWB_FRAME, log_time, log_time, bytes(record.SerializeToString())))
 
     def log_sample(self, t_ns: int, block: str, dut_time_ms: int, values: Mapping[str, float]) -> None:
         """One sample of a DUT log block -> ``/dut/log/<block>``; keys are "group.name"."""
@@ -732,16 +724,14 @@ class Recorder:
         if not integral or mode not in s.SETPOINT_MODES:
             raise RecordInputError("mode", f"{mode!r} is not one of 0 (none), 1 (position), 2 (velocity)")
         stamp = _uint("dut_time_us", dut_time_us, 64)
-        values = (_uint("seq", seq, 32), _real("x", x, finite=False), _real("y", y, finite=False),
-                  _real("z", z, finite=False), _real("vx", vx, finite=False), _real("vy", vy, finite=False),
-                  _real("vz", vz, finite=False))
-        with self._setpoint.lock:  # every field set, so nothing of the previous setpoint remains
-            record = self._setpoint.message
-            record.t_ns, record.dut_time_us, record.mode = t_ns, stamp, int(mode)
-            record.seq, record.x, record.y, record.z, record.vx, record.vy, record.vz = values
-            data = bytes(record.SerializeToString())
+        record = s.Setpoint(
+            t_ns=t_ns, seq=_uint("seq", seq, 32), dut_time_us=stamp, mode=int(mode),
+            x=_real("x", x, finite=False), y=_real("y", y, finite=False), z=_real("z", z, finite=False),
+            vx=_real("vx", vx, finite=False), vy=_real("vy", vy, finite=False),
+            vz=_real("vz", vz, finite=False),
+        )
         publish_time = self.clock.wall0_ns + self._dut_time(t_ns, stamp * 1_000)
-        self._put((s.SETPOINT, s.SETPOINT_MSG, log_time, publish_time, data))
+        self._put((s.SETPOINT, s.SETPOINT_MSG, log_time, publish_time, bytes(record.SerializeToString())))
 
     def estimate(self, t_ns: int, xyz: Sequence[float], dut_time_ms: int | None = None) -> None:
         """The DUT's own position estimate (Foxglove convenience) -> ``/dut/estimate``."""
@@ -751,7 +741,7 @@ class Recorder:
         if dut_time_ms is not None:
             dut_ns = _uint("dut_time_ms", dut_time_ms, 32) * 1_000_000
             publish_time = self.clock.wall0_ns + self._dut_time(t_ns, dut_ns)
-        self._put((s.ESTIMATE, s.POSE, log_time, publish_time, _pose(self._pose, publish_time, position)))
+        self._put((s.ESTIMATE, s.POSE, log_time, publish_time, self._pose(publish_time, position)))
 
     def health(
         self,

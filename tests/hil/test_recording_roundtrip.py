@@ -338,8 +338,8 @@ def test_dut_clock_map_keeps_the_lowest_latency_and_notices_a_reboot() -> None:
 
 
 def test_messages_of_one_kind_carry_nothing_over_from_the_previous_one(tmp_path: Path) -> None:
-    """The recorder serializes through one reused message per kind: every field of each message is
-    its own (an injected frame has no tx stamp, a DUT frame no rx stamp, setpoints replace all)."""
+    """Every field of each message is its own: an injected frame has no tx stamp, a DUT frame no rx
+    stamp, a pose at the origin keeps none of the previous one (poses go through one reused message)."""
     path = tmp_path / "reuse.mcap"
     frame = bytes(range(30))
     with Recorder(path, PROVENANCE, virtual_clock(), idle_flush=False) as rec:
