@@ -18,7 +18,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
+from emulator.codecs.lpp import LPP_HEADER_SHORT, LPP_TYPE_ANCHOR_POSITION
 from emulator.codecs.mac import MAC_HEADER_LEN, MacHeader, anchor_header_bytes, cf_address
+from emulator.codecs.tdoa3 import PACKET_TYPE_TDOA3
 from emulator.errors import DecodeError
 
 LINK_VERSION = 2
@@ -31,9 +33,7 @@ MAX_ADVANCE_US = 600_000_000
 FRAME_MAX = 125
 """Longest UWB frame without its 2-byte FCS."""
 ELIDED_BODY_MAX = FRAME_MAX - MAC_HEADER_LEN + 1
-TDOA3_TYPE = 0x30
-"""First MAC payload byte of a TDoA3 anchor packet (emulator.codecs.tdoa3.PACKET_TYPE_TDOA3)."""
-LPP_POSITION = b"\xf0\x01"
+LPP_POSITION = bytes((LPP_HEADER_SHORT, LPP_TYPE_ANCHOR_POSITION))
 """LPP header and type that start the 14-byte anchor position appended to a TDoA3 packet."""
 POSITION_TAIL = 12
 """The three float32 after ``LPP_POSITION``."""
@@ -256,7 +256,7 @@ def _header_matches(frame: bytes, template: bytes) -> bool:
 def _is_tdoa3_with_position(frame: bytes) -> bool:
     """The MAC payload starts with the TDoA3 type and ends with the 14-byte LPP position."""
     return (len(frame) >= MAC_HEADER_LEN + 1 + len(LPP_POSITION) + POSITION_TAIL
-            and frame[MAC_HEADER_LEN] == TDOA3_TYPE
+            and frame[MAC_HEADER_LEN] == PACKET_TYPE_TDOA3
             and frame[-POSITION_TAIL - 2 : -POSITION_TAIL] == LPP_POSITION)
 
 
@@ -304,7 +304,7 @@ def rebuild(form: int, body: bytes) -> bytes:
     if form == Form.RAW:
         return bytes(body)
     if form == Form.TDOA3:
-        return (anchor_header_bytes(body[0]) + bytes((TDOA3_TYPE,)) + bytes(body[1:-POSITION_TAIL])
+        return (anchor_header_bytes(body[0]) + bytes((PACKET_TYPE_TDOA3,)) + bytes(body[1:-POSITION_TAIL])
                 + LPP_POSITION + bytes(body[-POSITION_TAIL:]))
     if form == Form.ANCHOR:
         header = anchor_header_bytes(body[0])
