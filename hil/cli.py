@@ -17,7 +17,9 @@ from hil.dut import DutError
 from hil.linkbudget import LinkBudgetError
 from hil.profile import MEASURE_S, PIL_SHIFT, WARMUP_S, ProfileError, ProfileOptions, run_profile
 from hil.progress import progress
-from hil.recording import Recording, RecordingError, install_sigterm_handler, recover, trim
+from hil.recording import Recording, RecordingError, install_sigterm_handler
+from hil.recording.recover import recover
+from hil.recording.trim import trim
 from hil.report.build import build_report
 from hil.runner import RunOptions, prepare, run_scenario, summary
 from hil.table import TableError

@@ -44,7 +44,7 @@ from hil.dut import CflibDut, DutLinkLostError, live_dut, spec_features
 from hil.link import frames as lf
 from hil.plant import Plant
 from hil.recording import Recorder, Recording, RunClock
-from hil.recording.writer import part_path
+from hil.recording.mcapfile import part_path
 from hil.report.build import build_report
 from hil.scheduler import LockstepScheduler, RealtimeScheduler, Window
 from hil.table import encode_table
@@ -96,7 +96,7 @@ class RunResult:
     recorder_s: float
     """Host time spent in recorder calls on the loop's thread."""
     recorder_writer_s: float = 0.0
-    """CPU time of the recorder's writer thread (it shares the GIL with the loop's thread)."""
+    """CPU time of the recorder's writer process (beside the bench, off its GIL), its start included."""
     problems: list[str] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     report: list[Path] = field(default_factory=list)

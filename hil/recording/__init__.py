@@ -2,12 +2,34 @@
 """MCAP recording of bench runs: the writer, the reader, crash recovery and trimming.
 
 The recording contract (topics, types, times, metadata) is in ``hil/recording/CONTRACT.md``.
+The names below are imported on first use, so that the recorder's writer process, which needs
+only ``mcapfile`` and ``schema``, starts without the reader's numpy. ``recover`` and ``trim`` are
+not among them: a function named like its module would be shadowed by the module once imported;
+import them from ``hil.recording.recover`` and ``hil.recording.trim``.
 """
 
-from hil.recording.reader import Recording, RecordingError
-from hil.recording.recover import RecoveryReport, recover
-from hil.recording.trim import TrimReport, trim
-from hil.recording.writer import Recorder, RecordInputError, RunClock, install_sigterm_handler
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from hil.recording.mcapfile import RecordInputError
+    from hil.recording.reader import Recording, RecordingError
+    from hil.recording.recover import RecoveryReport
+    from hil.recording.trim import TrimReport
+    from hil.recording.writer import Recorder, RunClock, install_sigterm_handler
+
+_HOMES = {
+    "RecordInputError": "mcapfile",
+    "Recorder": "writer",
+    "Recording": "reader",
+    "RecordingError": "reader",
+    "RecoveryReport": "recover",
+    "RunClock": "writer",
+    "TrimReport": "trim",
+    "install_sigterm_handler": "writer",
+}
 
 __all__ = [
     "RecordInputError",
@@ -18,6 +40,13 @@ __all__ = [
     "RunClock",
     "TrimReport",
     "install_sigterm_handler",
-    "recover",
-    "trim",
 ]
+
+
+def __getattr__(name: str) -> object:
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value

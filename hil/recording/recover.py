@@ -5,11 +5,13 @@ mcap has no recover API. The records of the partial file are read in file order 
 StreamReader (chunk CRCs checked) and copied into a new file until the first record that cannot
 be read: a chunk is either intact or dropped whole. Metadata and attachments seen are kept, any
 contract channel the crash left out is added, and an ``/events`` entry and a ``recovery``
-metadata record say that the file was recovered and how many messages it holds.
+metadata record say that the file was recovered and how many messages it holds. A file that a
+live recorder is still writing (its writer process holds the file's lock) is refused.
 """
 
 from __future__ import annotations
 
+import errno
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,7 +20,7 @@ from mcap.records import Attachment, Channel, Footer, Message, Metadata, Schema
 from mcap.stream_reader import StreamReader
 
 from hil.recording import schema as s
-from hil.recording.writer import McapFile, RecordCopier
+from hil.recording.mcapfile import McapFile, RecordCopier, being_written
 
 
 @dataclass(frozen=True)
@@ -53,8 +55,12 @@ def recover(part: str | Path, out: str | Path | None = None, *, overwrite: bool 
     """Copy every intact record of ``part`` into ``out`` (default ``recovered_path(part)``)."""
     source = Path(part)
     target = recovered_path(source) if out is None else Path(out)
+    if being_written(source):
+        raise OSError(
+            errno.EBUSY, "a live recorder is still writing it: wait for its run to end", str(source)
+        )
     with source.open("rb") as stream:  # an unreadable source raises before anything is created
-        copier = RecordCopier(McapFile(target, overwrite=overwrite))
+        copier = RecordCopier(McapFile.create(target, overwrite=overwrite))
         stopped_by = "end of file"
         truncated = True
         try:

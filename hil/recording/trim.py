@@ -18,8 +18,8 @@ from pathlib import Path
 from mcap.reader import SeekingReader
 
 from hil.recording import schema as s
+from hil.recording.mcapfile import McapFile, RecordCopier
 from hil.recording.reader import Recording, RecordingError
-from hil.recording.writer import McapFile, RecordCopier
 
 FIXTURE_MAX_BYTES = 1_000_000
 """Largest recording committed to git as a CI fixture."""
@@ -75,7 +75,7 @@ def trim(
         summary = reader.get_summary()
         if summary is None:  # Recording.open checked it; the file changed under us
             raise RecordingError(recording.path, "summary", "disappeared while trimming")
-        copier = RecordCopier(McapFile(target, overwrite=overwrite))
+        copier = RecordCopier(McapFile.create(target, overwrite=overwrite))
         for channel in summary.channels.values():
             if channel.topic in keep:
                 if channel.schema_id in summary.schemas:

@@ -1,13 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Write bench recordings: the crash-safe MCAP file and the ``Recorder`` of CONTRACT.md.
+"""Write bench recordings: the ``Recorder`` of CONTRACT.md.
 
-``McapFile`` is one MCAP file with the bench's writer options, written as ``<name>.mcap.part``
-and renamed to ``<name>.mcap`` once finished and fsynced. ``RecordCopier`` copies records of
-another MCAP into one (used by recover and trim). ``Recorder`` turns bench calls into contract
-messages on the caller's thread and hands them to one writer thread, so callers never wait for the
-disk. The hand-over is a group commit: messages gather in a list that the writer thread takes whole
-when it wakes (every ``WRITER_PERIOD_S``, or at once for a flush, a stop, or ``WAKE_BATCH`` waiting
-messages); waking the thread for every message cost more than writing it.
+``Recorder`` validates each bench call on the caller's thread and queues it as plain values; a
+feeder thread hands the queue to the recorder's writer process (``writer_process.py``), which owns
+the MCAP file (``mcapfile.py``), serializes the contract messages and writes them, beside the bench
+and off its GIL, so callers never wait for protobuf, compression or the disk. The hand-over is a
+group commit: records gather in a list that the feeder takes whole when it wakes (every
+``WRITER_PERIOD_S``, or at once for a flush, a stop, or ``WAKE_BATCH`` waiting records).
 """
 
 from __future__ import annotations
@@ -21,33 +20,27 @@ import numbers
 import os
 import re
 import signal
+import subprocess
 import threading
 import time
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
-from typing import IO
-
-from foxglove_schemas_protobuf.Log_pb2 import Log
-from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
-from mcap.records import Attachment, Channel, Message, Metadata, Schema
-from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, IndexType, Writer
+from typing import IO, Any, cast
 
 from emulator.channel import agent_name, anchor_name
-from emulator.constants import MASK32
 from hil.recording import schema as s
+from hil.recording import writer_process as wp
+from hil.recording.mcapfile import RecordInputError, claim_part, part_path
 
-LIBRARY = f"{LIBRARY_IDENTIFIER}; hil.recording/{s.CONTRACT_VERSION}"
-CHUNK_SIZE = 1024 * 1024
-FLUSH_PERIOD_NS = 1_000_000_000
-"""Bench time between two automatic flushes (the chunk in progress is closed and written)."""
-IDLE_FLUSH_S = 1.0
-"""Host time without any new record after which pending records are flushed (a stalled run)."""
 WRITER_PERIOD_S = 0.05
-"""Host time between two wake-ups of the writer thread when nobody asks for one."""
+"""Host time between two hand-overs to the writer process when nobody asks for one."""
 WAKE_BATCH = 512
-"""Messages waiting that make the caller wake the writer thread before its period ends."""
+"""Records waiting that make the caller wake the feeder thread before its period ends."""
+START_TIMEOUT_S = 60.0
+"""Host time the writer process has to write the file's start (it takes milliseconds)."""
+"""Records waiting that make the caller wake the feeder thread before its period ends."""
 DUT_CLOCK_RESTART_NS = 1_000_000_000
 """A DUT stamp this far behind the newest one means the DUT clock restarted (reboot)."""
 PROVENANCE_KEYS = ("scenario", "variant", "seed", "dut", "dut_uri", "dut_agent", "firmware", "bench_version")
@@ -67,198 +60,8 @@ _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _LOG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*")
 
 
-class RecordInputError(ValueError):
-    """A value handed to the recorder is invalid. ``field`` names it."""
-
-    def __init__(self, field: str, reason: str) -> None:
-        super().__init__(f"{field}: {reason}")
-        self.field = field
-        self.reason = reason
-
-
 class RecorderError(RuntimeError):
-    """The writer thread stopped on an error; the ``.part`` file holds what was flushed."""
-
-
-# ---------------------------------------------------------------------------------------------
-# One MCAP file
-# ---------------------------------------------------------------------------------------------
-
-
-def part_path(final: Path) -> Path:
-    """Where ``final`` is written until it is finished."""
-    return final.with_name(final.name + ".part")
-
-
-class McapFile:
-    """One MCAP file with the bench's options: zstd chunks, all indexes, chunk and data CRCs.
-
-    Written to ``<final>.part``; ``finish()`` writes the summary, fsyncs and renames it to
-    ``final``. Not thread-safe: one thread owns it. Channels are registered once per topic.
-    """
-
-    def __init__(self, final: Path, *, overwrite: bool = False) -> None:
-        self.final = final
-        self.part = part_path(final)
-        if not overwrite and final.exists():
-            raise FileExistsError(f"{final}: recording already exists (pass overwrite=True to replace it)")
-        if self.part.exists():
-            raise FileExistsError(
-                f"{self.part}: an unfinished recording is in the way (a crashed run's evidence: "
-                "recover it with `hil recover` or delete it)"
-            )
-        self._stream: IO[bytes] = self.part.open("xb")
-        self._writer = Writer(
-            self._stream,
-            chunk_size=CHUNK_SIZE,
-            compression=CompressionType.ZSTD,
-            index_types=IndexType.ALL,
-            enable_crcs=True,
-            enable_data_crcs=True,
-        )
-        self._writer.start(profile="", library=LIBRARY)
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[str, int] = {}
-        self._sequence: dict[int, int] = {}
-
-    def add_schema(self, name: str, encoding: str, data: bytes) -> int:
-        """Register a schema as given (no deduplication) and return its id."""
-        schema_id: int = self._writer.register_schema(name=name, encoding=encoding, data=data)
-        return schema_id
-
-    def add_channel(
-        self, topic: str, message_encoding: str, schema_id: int, metadata: Mapping[str, str]
-    ) -> int:
-        """Register a channel as given and return its id; it becomes the channel of ``topic``."""
-        if topic in self._channels:
-            raise RecordInputError("topic", f"{topic!r} is already a channel of {self.part.name}")
-        channel_id: int = self._writer.register_channel(
-            topic=topic, message_encoding=message_encoding, schema_id=schema_id, metadata=dict(metadata)
-        )
-        self._channels[topic] = channel_id
-        return channel_id
-
-    def channel(self, topic: str, schema_name: str) -> int:
-        """The channel of ``topic``, registered (with the contract's schema) on first use."""
-        channel_id = self._channels.get(topic)
-        if channel_id is None:
-            schema_id = self._schemas.get(schema_name)
-            if schema_id is None:
-                schema_id = self.add_schema(schema_name, s.ENCODING, s.schema_data(schema_name))
-                self._schemas[schema_name] = schema_id
-            channel_id = self.add_channel(topic, s.ENCODING, schema_id, {})
-        return channel_id
-
-    def has_channel(self, topic: str) -> bool:
-        return topic in self._channels
-
-    def message(
-        self, channel_id: int, log_time: int, publish_time: int, data: bytes, sequence: int | None = None
-    ) -> None:
-        """Add a message; without ``sequence`` it gets the one after the channel's previous message."""
-        if sequence is None:
-            sequence = self._sequence.get(channel_id, 0)
-        self._sequence[channel_id] = (sequence + 1) & MASK32
-        self._writer.add_message(
-            channel_id=channel_id, log_time=log_time, data=data, publish_time=publish_time, sequence=sequence
-        )
-
-    def metadata(self, name: str, data: Mapping[str, str]) -> None:
-        self._writer.add_metadata(name=name, data=dict(data))
-
-    def attachment(
-        self, name: str, media_type: str, data: bytes, log_time: int, create_time: int | None = None
-    ) -> None:
-        """Add an attachment; ``create_time`` defaults to ``log_time``."""
-        self._writer.add_attachment(
-            create_time=log_time if create_time is None else create_time,
-            log_time=log_time,
-            name=name,
-            media_type=media_type,
-            data=data,
-        )
-
-    def flush(self, fsync: bool) -> None:
-        """Close the chunk in progress and hand everything to the OS (and to the disk if fsync)."""
-        self._writer.flush()  # type: ignore[no-untyped-call]
-        if fsync:
-            os.fsync(self._stream.fileno())
-
-    def finish(self) -> Path:
-        """Write the summary, fsync, rename ``.part`` to the final name; return the final path."""
-        self._writer.finish()  # type: ignore[no-untyped-call]
-        self._stream.flush()
-        os.fsync(self._stream.fileno())
-        self._stream.close()
-        os.replace(self.part, self.final)
-        directory = os.open(self.final.parent, os.O_RDONLY)
-        try:
-            os.fsync(directory)
-        finally:
-            os.close(directory)
-        return self.final
-
-    def abandon(self) -> None:
-        """Stop writing after an error: keep the ``.part`` file with what reached it."""
-        with contextlib.suppress(OSError, ValueError):
-            self._stream.flush()
-        self._stream.close()
-
-
-class RecordCopier:
-    """Copies schemas, channels, messages, metadata and attachments of one MCAP into a McapFile,
-    renumbering schema and channel ids; a record seen twice (data and summary section) is copied once."""
-
-    def __init__(self, out: McapFile) -> None:
-        self.out = out
-        self._schema_ids: dict[int, int] = {}
-        self._channel_ids: dict[int, int] = {}
-        self.messages = 0
-        self.metadata = 0
-        self.seen_metadata: dict[str, dict[str, str]] = {}
-        self.attachments = 0
-        self.last_log_time = 0
-
-    @property
-    def channels(self) -> int:
-        return len(self._channel_ids)
-
-    @property
-    def schemas(self) -> int:
-        return len(self._schema_ids)
-
-    def schema(self, record: Schema) -> None:
-        if record.id not in self._schema_ids:
-            self._schema_ids[record.id] = self.out.add_schema(record.name, record.encoding, record.data)
-
-    def channel(self, record: Channel) -> None:
-        if record.id in self._channel_ids:
-            return
-        if record.schema_id != 0 and record.schema_id not in self._schema_ids:
-            raise RecordInputError(
-                f"channel {record.topic}", f"schema id {record.schema_id} was never defined"
-            )
-        schema_id = self._schema_ids.get(record.schema_id, 0)
-        self._channel_ids[record.id] = self.out.add_channel(
-            record.topic, record.message_encoding, schema_id, record.metadata
-        )
-
-    def message(self, record: Message) -> None:
-        channel_id = self._channel_ids.get(record.channel_id)
-        if channel_id is None:
-            raise RecordInputError("message", f"channel id {record.channel_id} was never defined")
-        self.out.message(channel_id, record.log_time, record.publish_time, record.data, record.sequence)
-        self.messages += 1
-        self.last_log_time = max(self.last_log_time, record.log_time)
-
-    def metadata_record(self, record: Metadata) -> None:
-        self.out.metadata(record.name, record.metadata)
-        self.seen_metadata[record.name] = dict(record.metadata)
-        self.metadata += 1
-
-    def attachment(self, record: Attachment) -> None:
-        self.out.attachment(record.name, record.media_type, record.data, record.log_time, record.create_time)
-        self.attachments += 1
+    """The writer process stopped on an error or died; the ``.part`` file holds what was flushed."""
 
 
 # ---------------------------------------------------------------------------------------------
@@ -489,70 +292,27 @@ def _provenance(given: Mapping[str, str]) -> dict[str, str]:
 
 
 @dataclass(frozen=True)
-class _Metadata:
-    name: str
-    data: dict[str, str]
-
-
-@dataclass(frozen=True)
-class _Attachment:
-    name: str
-    media_type: str
-    data: bytes
-    log_time: int
-
-
-@dataclass(frozen=True)
-class _Flush:
-    fsync: bool
-
-
-@dataclass(frozen=True)
-class _Stop:
-    reason: str | None
-
-
-@dataclass(frozen=True)
 class RecorderStats:
-    """Counts kept by the writer thread."""
+    """Counts the writer process reports (after each flush, and when the file is finished)."""
 
     written: int
-    """Messages handed to the MCAP writer."""
+    """Messages handed to the writer process."""
     flushed: int
-    """Messages that reached the OS (and survive a SIGKILL of the process)."""
+    """Messages that reached the OS (and survive a SIGKILL of both processes)."""
     flushes: int
     writer_cpu_s: float
-    """CPU time of the writer thread so far (MCAP records, compression, file writes): it holds the
-    GIL for most of it, so in one process it costs the callers' threads about as much."""
-
-
-class _PoseWriter:
-    """Serializes foxglove.PoseInFrame in frame "world" with identity orientation through one reused
-    message, behind a lock: building the nested message anew per call cost about twice as much
-    (for the flat bench messages, building anew costs no more than reusing)."""
-
-    def __init__(self) -> None:
-        self._message = PoseInFrame(frame_id="world")
-        self._message.pose.orientation.w = 1.0
-        self._lock = threading.Lock()
-
-    def __call__(self, stamp_ns: int, xyz: Sequence[float]) -> bytes:
-        with self._lock:
-            message = self._message
-            stamp = message.timestamp
-            stamp.seconds, stamp.nanos = divmod(stamp_ns, 1_000_000_000)  # FromNanoseconds, without its call
-            position = message.pose.position
-            position.x, position.y, position.z = xyz
-            return bytes(message.SerializeToString())
+    """CPU time of the writer process so far, its start included (protobuf, MCAP records,
+    compression, file writes): spent beside the bench, not under its GIL."""
 
 
 class Recorder:
     """Records one bench run as CONTRACT.md describes. Use it as a context manager.
 
     Every method validates its input on the caller's thread (a bad value raises RecordInputError
-    naming the field), serializes the message and queues it; one writer thread owns the file.
-    Methods are thread-safe. The file is ``<path>.part`` until ``close()`` finishes it; on an
-    exception inside ``with`` the file is still finished (with an ERROR event saying why).
+    naming the field) and queues it; the writer process owns the file. Methods are thread-safe.
+    The file is ``<path>.part`` until ``close()`` finishes it; on an exception inside ``with`` the
+    file is still finished (with an ERROR event saying why), and so it is when this process dies
+    without closing it (the writer process finishes what it was handed, with an ERROR event).
     """
 
     def __init__(
@@ -569,31 +329,39 @@ class Recorder:
             raise RecordInputError("path", f"{final.name!r} must end with .mcap")
         self.provenance = _provenance(provenance)
         self.clock = clock
-        self._idle_flush = idle_flush
-        self._file = McapFile(final, overwrite=overwrite)
-        self._file.metadata("provenance", self.provenance)
-        self._file.metadata("clock", clock.metadata())
-        for topic, schema_name in s.REQUIRED_TOPICS.items():
-            self._file.channel(topic, schema_name)
-        self._file.flush(fsync=False)
+        self._final = final
+        self._process = _start_writer(final, overwrite, clock.wall0_ns, idle_flush)
         self._dut = DutClockMap()
-        self._pose = _PoseWriter()
-        self._items: list[object] = []
-        """What callers handed over and the writer thread has not taken yet (guarded by _lock)."""
+        self._items: list[tuple[Any, ...]] = [
+            (wp.START, [("provenance", self.provenance), ("clock", clock.metadata())])
+        ]
+        """Records callers handed over and the feeder has not taken yet (guarded by _lock)."""
         self._lock = threading.Lock()
         self._handover = threading.Condition(self._lock)
-        self._failure: BaseException | None = None
+        self._failure: str | None = None
         self._closing = False
         self._written = 0
         self._flushed = 0
         self._flushes = 0
         self._writer_cpu_s = 0.0
-        self._pending = False
-        self._next_flush_ns = FLUSH_PERIOD_NS
-        self._last_log_time = clock.wall0_ns
         self._flush_done = threading.Condition()
-        self._thread = threading.Thread(target=self._run, name=f"recorder {final.name}")
-        self._thread.start()
+        self._status = threading.Thread(target=self._read_status, name=f"recorder status {final.name}",
+                                        daemon=True)
+        self._status.start()
+        self._feeder = threading.Thread(target=self._feed, name=f"recorder {final.name}")
+        self._feeder.start()
+        with self._handover:
+            self._handover.notify()
+        with self._flush_done:  # the provenance, clock and channels are in the file before any run
+            started = self._flush_done.wait_for(
+                lambda: self._flushes > 0 or self._failure is not None, START_TIMEOUT_S
+            )
+        if not started:
+            self._failure = f"it did not write the file's start within {START_TIMEOUT_S:g} s"
+        if self._failure is not None:
+            self._process.kill()
+            self._feeder.join()
+            self._raise_failure()
 
     # -- context manager ----------------------------------------------------------------------
 
@@ -609,19 +377,25 @@ class Recorder:
     @property
     def path(self) -> Path:
         """The final ``.mcap`` path (the file is ``<path>.part`` until closed)."""
-        return self._file.final
+        return self._final
+
+    @property
+    def writer_pid(self) -> int:
+        """Process id of the writer process."""
+        return self._process.pid
 
     @property
     def stats(self) -> RecorderStats:
-        return RecorderStats(self._written, self._flushed, self._flushes, self._writer_cpu_s)
+        with self._flush_done:
+            return RecorderStats(self._written, self._flushed, self._flushes, self._writer_cpu_s)
 
     def close(self) -> Path:
         """Finish, fsync and rename the file; return its final path. Idempotent."""
         return self._close(None)
 
     def flush(self, fsync: bool = False) -> None:
-        """Ask the writer thread to write out everything queued so far (does not wait)."""
-        self._put(_Flush(fsync))
+        """Ask the writer process to write out everything queued so far (does not wait)."""
+        self._put((wp.FLUSH, fsync))
 
     def wait_flushed(self, messages: int, timeout_s: float) -> bool:
         """Wait until at least ``messages`` messages have been flushed; False on timeout or failure."""
@@ -637,48 +411,48 @@ class Recorder:
         """True position of ``agent`` ("0xNN") in the world frame -> ``/truth/<agent>``."""
         t_ns, log_time = self._stamp(t_ns)
         topic = s.TRUTH_PREFIX + _agent("agent", agent)
-        data = self._pose(log_time, _vector("xyz", xyz, finite=True))
-        self._put((topic, s.POSE, log_time, log_time, data))
+        x, y, z = _vector("xyz", xyz, finite=True)
+        self._put((wp.MESSAGE, topic, s.POSE, log_time, log_time, (log_time, x, y, z)))
 
     def event(self, t_ns: int, name: str, message: str, level: str = "INFO") -> None:
         """A scenario or bench event -> ``/events`` (foxglove.Log; ``name`` is the source)."""
         t_ns, log_time = self._stamp(t_ns)
-        record = Log(
-            level=s.LOG_LEVELS[_choice("level", level, tuple(s.LOG_LEVELS))],
-            name=_text("name", name, _IDENT, "a source name such as 'scenario'"),
-            message=_text("message", message),
+        values = (
+            log_time,
+            s.LOG_LEVELS[_choice("level", level, tuple(s.LOG_LEVELS))],
+            _text("name", name, _IDENT, "a source name such as 'scenario'"),
+            _text("message", message),
         )
-        record.timestamp.FromNanoseconds(log_time)
-        self._put((s.EVENTS, s.LOG, log_time, log_time, bytes(record.SerializeToString())))
+        self._put((wp.MESSAGE, s.EVENTS, s.LOG, log_time, log_time, values))
 
     def phase(self, t_ns: int, phase: str) -> None:
         """A scenario phase change: an ``/events`` entry, then a flush with fsync."""
         self.event(t_ns, "scenario", f"phase {_text('phase', phase)}")
-        self._put(_Flush(fsync=True))
+        self._put((wp.FLUSH, True))
 
     def injected(self, t_ns: int, receiver: str, sender: str, rx_ticks: int, data: bytes) -> None:
         """A frame the bench injected into the DUT, with its DUT rx stamp -> ``/uwb/injected``."""
         t_ns, log_time = self._stamp(t_ns)
-        record = s.UwbFrame(
-            t_ns=t_ns,
-            receiver=_device("receiver", receiver),
-            sender=_device("sender", sender),
-            rx_ticks=_uint("rx_ticks", rx_ticks, 40),
-            data=_frame("data", data),
-        )
-        self._put((s.INJECTED, s.UWB_FRAME, log_time, log_time, bytes(record.SerializeToString())))
+        values = {
+            "t_ns": t_ns,
+            "receiver": _device("receiver", receiver),
+            "sender": _device("sender", sender),
+            "rx_ticks": _uint("rx_ticks", rx_ticks, 40),
+            "data": _frame("data", data),
+        }
+        self._put((wp.MESSAGE, s.INJECTED, s.UWB_FRAME, log_time, log_time, values))
 
     def dut_p2p(self, t_ns: int, sender: str, tx_ticks: int, data: bytes) -> None:
         """A P2P frame the DUT transmitted, with its DW1000 tx stamp -> ``/dut/p2p_tx``."""
         t_ns, log_time = self._stamp(t_ns)
-        record = s.UwbFrame(
-            t_ns=t_ns,
-            receiver=BROADCAST,
-            sender=_agent("sender", sender),
-            tx_ticks=_uint("tx_ticks", tx_ticks, 40),
-            data=_frame("data", data),
-        )
-        self._put((s.DUT_P2P, s.UWB_FRAME, log_time, log_time, bytes(record.SerializeToString())))
+        values = {
+            "t_ns": t_ns,
+            "receiver": BROADCAST,
+            "sender": _agent("sender", sender),
+            "tx_ticks": _uint("tx_ticks", tx_ticks, 40),
+            "data": _frame("data", data),
+        }
+        self._put((wp.MESSAGE, s.DUT_P2P, s.UWB_FRAME, log_time, log_time, values))
 
     def log_sample(self, t_ns: int, block: str, dut_time_ms: int, values: Mapping[str, float]) -> None:
         """One sample of a DUT log block -> ``/dut/log/<block>``; keys are "group.name"."""
@@ -693,16 +467,8 @@ class Recorder:
             for key, value in values.items()
         }
         publish_time = self.clock.wall0_ns + self._dut_time(t_ns, stamp * 1_000_000)
-        record = s.LogSample(t_ns=t_ns, dut_time_ms=stamp, values=checked)
-        self._put(
-            (
-                s.LOG_PREFIX + block,
-                s.LOG_SAMPLE,
-                log_time,
-                publish_time,
-                bytes(record.SerializeToString(deterministic=True)),
-            )
-        )
+        fields = {"t_ns": t_ns, "dut_time_ms": stamp, "values": checked}
+        self._put((wp.MESSAGE, s.LOG_PREFIX + block, s.LOG_SAMPLE, log_time, publish_time, fields))
 
     def setpoint(
         self,
@@ -724,24 +490,24 @@ class Recorder:
         if not integral or mode not in s.SETPOINT_MODES:
             raise RecordInputError("mode", f"{mode!r} is not one of 0 (none), 1 (position), 2 (velocity)")
         stamp = _uint("dut_time_us", dut_time_us, 64)
-        record = s.Setpoint(
-            t_ns=t_ns, seq=_uint("seq", seq, 32), dut_time_us=stamp, mode=int(mode),
-            x=_real("x", x, finite=False), y=_real("y", y, finite=False), z=_real("z", z, finite=False),
-            vx=_real("vx", vx, finite=False), vy=_real("vy", vy, finite=False),
-            vz=_real("vz", vz, finite=False),
-        )
+        values = {
+            "t_ns": t_ns, "seq": _uint("seq", seq, 32), "dut_time_us": stamp, "mode": int(mode),
+            "x": _real("x", x, finite=False), "y": _real("y", y, finite=False),
+            "z": _real("z", z, finite=False), "vx": _real("vx", vx, finite=False),
+            "vy": _real("vy", vy, finite=False), "vz": _real("vz", vz, finite=False),
+        }
         publish_time = self.clock.wall0_ns + self._dut_time(t_ns, stamp * 1_000)
-        self._put((s.SETPOINT, s.SETPOINT_MSG, log_time, publish_time, bytes(record.SerializeToString())))
+        self._put((wp.MESSAGE, s.SETPOINT, s.SETPOINT_MSG, log_time, publish_time, values))
 
     def estimate(self, t_ns: int, xyz: Sequence[float], dut_time_ms: int | None = None) -> None:
         """The DUT's own position estimate (Foxglove convenience) -> ``/dut/estimate``."""
         t_ns, log_time = self._stamp(t_ns)
-        position = _vector("xyz", xyz, finite=False)
+        x, y, z = _vector("xyz", xyz, finite=False)
         publish_time = log_time
         if dut_time_ms is not None:
             dut_ns = _uint("dut_time_ms", dut_time_ms, 32) * 1_000_000
             publish_time = self.clock.wall0_ns + self._dut_time(t_ns, dut_ns)
-        self._put((s.ESTIMATE, s.POSE, log_time, publish_time, self._pose(publish_time, position)))
+        self._put((wp.MESSAGE, s.ESTIMATE, s.POSE, log_time, publish_time, (publish_time, x, y, z)))
 
     def health(
         self,
@@ -761,16 +527,16 @@ class Recorder:
         jitter = _real("send_jitter_us_max", send_jitter_us_max, finite=True)
         if jitter < 0:
             raise RecordInputError("send_jitter_us_max", f"{jitter} is negative")
-        record = s.BenchHealth(
-            t_ns=t_ns,
-            windows=_uint("windows", windows, 32),
-            acks_late=_uint("acks_late", acks_late, 32),
-            acks_lost=_uint("acks_lost", acks_lost, 32),
-            send_jitter_us_max=jitter,
-            fell_behind=fell_behind,
-            note=_text("note", note),
-        )
-        self._put((s.HEALTH, s.HEALTH_MSG, log_time, log_time, bytes(record.SerializeToString())))
+        values = {
+            "t_ns": t_ns,
+            "windows": _uint("windows", windows, 32),
+            "acks_late": _uint("acks_late", acks_late, 32),
+            "acks_lost": _uint("acks_lost", acks_lost, 32),
+            "send_jitter_us_max": jitter,
+            "fell_behind": fell_behind,
+            "note": _text("note", note),
+        }
+        self._put((wp.MESSAGE, s.HEALTH, s.HEALTH_MSG, log_time, log_time, values))
 
     def budget(
         self,
@@ -791,20 +557,20 @@ class Recorder:
         t_ns, log_time = self._stamp(t_ns)
         if not isinstance(name, str) or not name:
             raise RecordInputError("name", "must be a non-empty string")
-        record = s.BudgetResult(
-            t_ns=t_ns,
-            name=name,
-            metric=_text("metric", metric),
-            value=_real("value", value, finite=False),
-            limit=_real("limit", limit, finite=False),
-            comparator=_text("comparator", comparator),
-            verdict=_choice("verdict", verdict, s.VERDICTS),
-            rationale=_text("rationale", rationale),
-            source=_text("source", source),
-            samples=_uint("samples", samples, 64),
-            clock_domain=_choice("clock_domain", clock_domain, s.CLOCK_DOMAINS),
-        )
-        self._put((s.BUDGETS, s.BUDGET_MSG, log_time, log_time, bytes(record.SerializeToString())))
+        values = {
+            "t_ns": t_ns,
+            "name": name,
+            "metric": _text("metric", metric),
+            "value": _real("value", value, finite=False),
+            "limit": _real("limit", limit, finite=False),
+            "comparator": _text("comparator", comparator),
+            "verdict": _choice("verdict", verdict, s.VERDICTS),
+            "rationale": _text("rationale", rationale),
+            "source": _text("source", source),
+            "samples": _uint("samples", samples, 64),
+            "clock_domain": _choice("clock_domain", clock_domain, s.CLOCK_DOMAINS),
+        }
+        self._put((wp.MESSAGE, s.BUDGETS, s.BUDGET_MSG, log_time, log_time, values))
 
     # -- metadata and attachments -------------------------------------------------------------
 
@@ -819,7 +585,7 @@ class Recorder:
         for key, value in data.items():
             if not isinstance(key, str) or not isinstance(value, str):
                 raise RecordInputError(f"metadata {name}.{key}", "keys and values must be strings")
-        self._put(_Metadata(name, dict(data)))
+        self._put((wp.METADATA, name, dict(data)))
 
     def formation(self, targets: Mapping[str, Sequence[float]]) -> None:
         """The ``formation`` metadata: each agent's target position as a JSON array."""
@@ -841,7 +607,7 @@ class Recorder:
             raise RecordInputError("attachment name", "must be a non-empty string")
         if not isinstance(data, (bytes, bytearray)):
             raise RecordInputError("attachment data", f"must be bytes, got {type(data).__name__}")
-        self._put(_Attachment(name, _text("media_type", media_type), bytes(data), self._stamp(t_ns)[1]))
+        self._put((wp.ATTACHMENT, name, _text("media_type", media_type), bytes(data), self._stamp(t_ns)[1]))
 
     def scenario(self, toml_text: str) -> None:
         """Attach the scenario file as ``scenario.toml``."""
@@ -857,107 +623,101 @@ class Recorder:
     def _dut_time(self, t_ns: int, dut_ns: int) -> int:
         return max(0, self._dut.map(t_ns, dut_ns))
 
-    def _put(self, item: object) -> None:
+    def _put(self, record: tuple[Any, ...]) -> None:
         self._raise_failure()
         if self._closing:
-            raise RecorderError(f"{self._file.final}: the recorder is closed")
+            raise RecorderError(f"{self._final}: the recorder is closed")
         with self._lock:  # the condition's own lock (taken without the condition's Python-level wrapper)
             items = self._items
-            items.append(item)
-            if len(items) >= WAKE_BATCH or type(item) is not tuple:  # a batch, or a flush/metadata/...
+            items.append(record)
+            if len(items) >= WAKE_BATCH or record[0] != wp.MESSAGE:  # a batch, or a flush/metadata/...
                 self._handover.notify()
 
     def _close(self, reason: str | None) -> Path:
         if not self._closing:
             self._closing = True
             with self._handover:
-                self._items.append(_Stop(reason))
+                self._items += self._last_records(reason)
                 self._handover.notify()
-        self._thread.join()
+        self._feeder.join()
         self._raise_failure()
-        return self._file.final
+        return self._final
+
+    def _last_records(self, reason: str | None) -> list[tuple[Any, ...]]:
+        """The ``dut_clock`` metadata and the STOP."""
+        return [(wp.METADATA, "dut_clock", self._dut.metadata()), (wp.STOP, reason)]
 
     def _raise_failure(self) -> None:
         if self._failure is not None:
-            raise RecorderError(
-                f"{self._file.part}: the writer thread failed: {self._failure!r}"
-            ) from self._failure
+            raise RecorderError(f"{part_path(self._final)}: the writer process failed: {self._failure}")
 
-    # -- the writer thread --------------------------------------------------------------------
+    # -- the feeder and status threads --------------------------------------------------------
 
-    def _run(self) -> None:
+    def _feed(self) -> None:
+        """Hand the queued records to the writer process until the STOP; then wait for it to end."""
+        stdin = cast(IO[bytes], self._process.stdin)  # started with stdin=PIPE
         try:
-            self._loop()
-        except BaseException as failure:  # kept for the callers, who are told on their next call
-            self._failure = failure
-            self._file.abandon()
+            while self._failure is None:
+                with self._handover:
+                    if not self._items:
+                        self._handover.wait(WRITER_PERIOD_S)
+                    items, self._items = self._items, []
+                if not items:
+                    if threading.main_thread().is_alive():
+                        continue
+                    self._closing = True  # the program ended without closing us
+                    items = self._last_records("the program ended without closing the recorder")
+                stdin.write(wp.encode(items))
+                stdin.flush()
+                messages = sum(1 for record in items if record[0] == wp.MESSAGE)
+                with self._flush_done:
+                    self._written += messages
+                if any(record[0] == wp.STOP for record in items):
+                    break
+        except OSError:  # the writer process is gone; the status thread tells why
+            pass
+        finally:
+            with contextlib.suppress(OSError):
+                stdin.close()
+            self._status.join()
+
+    def _read_status(self) -> None:
+        """Follow the writer process's reports until it ends; a failure is kept for the callers."""
+        stdout = cast(IO[bytes], self._process.stdout)  # started with stdout=PIPE
+        reader = wp.FrameReader(stdout.fileno())
+        finished = False
+        while (status := reader.read()) is not None:
             with self._flush_done:
+                if status[0] in (wp.STATUS, wp.FINISHED):
+                    _, self._flushed, self._flushes, self._writer_cpu_s = status
+                    finished = status[0] == wp.FINISHED
+                elif status[0] == wp.FAILED:
+                    self._failure = str(status[1])
                 self._flush_done.notify_all()
-
-    def _loop(self) -> None:
-        idle_since = time.monotonic()
-        cpu0 = time.thread_time()
-        while True:
-            self._writer_cpu_s = time.thread_time() - cpu0
-            with self._handover:
-                if not self._items:
-                    self._handover.wait(WRITER_PERIOD_S)
-                items, self._items = self._items, []
-            if not items:
-                if not threading.main_thread().is_alive():  # the program ended without closing us
-                    self._finish(_Stop("the program ended without closing the recorder"))
-                    return
-                if self._idle_flush and self._pending and time.monotonic() - idle_since >= IDLE_FLUSH_S:
-                    self._flush(fsync=False)
-                continue
-            idle_since = time.monotonic()
-            for item in items:
-                if type(item) is tuple:
-                    self._write(*item)
-                elif isinstance(item, _Flush):
-                    self._flush(item.fsync)
-                elif isinstance(item, _Metadata):
-                    self._file.metadata(item.name, item.data)
-                    self._pending = True
-                elif isinstance(item, _Attachment):
-                    self._file.attachment(item.name, item.media_type, item.data, item.log_time)
-                    self._pending = True
-                elif isinstance(item, _Stop):
-                    self._finish(item)
-                    self._writer_cpu_s = time.thread_time() - cpu0
-                    return
-
-    def _write(self, topic: str, schema_name: str, log_time: int, publish_time: int, data: bytes) -> None:
-        t_ns = log_time - self.clock.wall0_ns
-        if t_ns >= self._next_flush_ns:
-            if self._pending:
-                self._flush(fsync=False)
-            self._next_flush_ns = (t_ns // FLUSH_PERIOD_NS + 1) * FLUSH_PERIOD_NS
-        self._file.message(self._file.channel(topic, schema_name), log_time, publish_time, data)
-        self._written += 1
-        self._pending = True
-        self._last_log_time = max(self._last_log_time, log_time)
-
-    def _flush(self, fsync: bool) -> None:
-        self._file.flush(fsync)
+        code = self._process.wait()
+        stdout.close()
         with self._flush_done:
-            self._flushed = self._written
-            self._flushes += 1
-            self._pending = False
+            if not finished and self._failure is None:
+                self._failure = f"it ended ({_exit_reason(code)}) before finishing the file"
             self._flush_done.notify_all()
 
-    def _finish(self, stop: _Stop) -> None:
-        if stop.reason is not None:
-            record = Log(level=s.LOG_LEVELS["ERROR"], name="bench", message=stop.reason)
-            record.timestamp.FromNanoseconds(self._last_log_time)
-            self._write(
-                s.EVENTS, s.LOG, self._last_log_time, self._last_log_time, bytes(record.SerializeToString())
-            )
-        self._file.metadata("dut_clock", self._dut.metadata())
-        self._file.finish()
-        with self._flush_done:
-            self._flushed = self._written
-            self._flush_done.notify_all()
+
+def _exit_reason(code: int) -> str:
+    if code < 0:
+        return f"killed by {signal.Signals(-code).name}"
+    return f"exit status {code}"
+
+
+def _start_writer(final: Path, overwrite: bool, wall0_ns: int, idle_flush: bool) -> subprocess.Popen[bytes]:
+    """Claim ``<final>.part`` and start the writer process on it (it inherits the file and its lock)."""
+    fd = claim_part(final, overwrite=overwrite)
+    try:
+        return wp.start(fd, final, wall0_ns, idle_flush)
+    except BaseException:
+        part_path(final).unlink()
+        raise
+    finally:
+        os.close(fd)
 
 
 def install_sigterm_handler() -> None:

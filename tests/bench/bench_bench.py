@@ -6,11 +6,12 @@ exactly as ``hil run`` does it. Reported from that one run (host time, time.perf
 
 - real-time factor: virtual seconds per host second, DUT start, recording and budgets included;
   target >= 4x;
-- recorder overhead: host time the loop's thread spends in recorder calls (validation,
-  serialisation, hand-over) over the rest of the run's host time; target <= 10 %. Printed beside
-  it, because it is not in that figure: the CPU time of the recorder's writer thread (MCAP
-  records, compression), which holds the GIL for most of it, and the share of the run both
-  together take;
+- recorder overhead: host time the loop's thread spends in recorder calls (validation and
+  hand-over) over the rest of the run's host time; target <= 10 %. The feeder thread that hands
+  the queue to the writer process is in the bench process too, and takes the GIL for its batches:
+  that cost is inside the rest of the run, so inside the real-time factor. Printed beside it: the
+  CPU time of the recorder's writer process (protobuf, MCAP records, compression, file writes),
+  which runs beside the bench on the other core;
 - budget evaluation: host time to open the run's 60 s recording and judge every budget on it.
 """
 
@@ -35,7 +36,6 @@ def main() -> None:
         if result.failure:
             raise SystemExit(f"bench_bench: {result.failure}")
         overhead = result.recorder_s / (result.host_s - result.recorder_s)
-        recording = result.recorder_s + result.recorder_writer_s
         size = result.path.stat().st_size
         started = time.perf_counter()
         results = evaluate(Recording.open(result.path), load_budget_dir())
@@ -45,8 +45,8 @@ def main() -> None:
           f"{result.host_s:.2f} s host; target >= {RTF_TARGET:g}x)")
     print(f"  recorder overhead  {overhead * 100:6.1f} %   ({result.recorder_s:.2f} s host in recorder "
           f"calls; target <= {OVERHEAD_TARGET * 100:g} %)")
-    print(f"  writer thread      {result.recorder_writer_s:6.2f} s   CPU; with the calls, recording takes "
-          f"{recording / result.host_s * 100:.0f} % of the run's host time")
+    print(f"  writer process     {result.recorder_writer_s:6.2f} s   CPU, beside the bench (its start "
+          f"included)")
     print(f"  budget evaluation  {judged:6.2f} s   ({len(results)} budgets judged on the 60 s recording)")
 
 

@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Faults: the SITL killed mid-run, the bench killed with SIGKILL, invalid inputs refused before
-anything starts (naming file and field)."""
+"""Faults: the SITL killed mid-run, the bench killed with SIGKILL (alone, and with its writer
+process), invalid inputs refused before anything starts (naming file and field)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import shutil
@@ -13,10 +14,12 @@ import sys
 from pathlib import Path
 
 import pytest
+from test_recording_crash import wait_for_exit
 
 from emulator.errors import FixtureError
 from hil import cli
-from hil.recording import Recording, recover
+from hil.recording import Recording
+from hil.recording.writer_process import BENCH_DIED
 from hil.runner import RunOptions, run_scenario
 
 REPO = Path(__file__).resolve().parents[2]
@@ -43,41 +46,72 @@ def test_sitl_killed_mid_run_fails_with_the_time_and_leaves_a_valid_recording(tm
     assert any(e.level == "ERROR" and "DUT link lost at t = 1.0" in e.message for e in recording.events())
 
 
-def _children(pid):
-    path = Path(f"/proc/{pid}/task/{pid}/children")
-    return [int(c) for c in path.read_text().split()] if path.exists() else []
+def _descendants(pid):
+    """Every process below ``pid`` (children of any of its threads, and theirs)."""
+    found = []
+    for children in Path(f"/proc/{pid}/task").glob("*/children"):
+        with contextlib.suppress(OSError):  # a thread that ended meanwhile
+            for child in map(int, children.read_text().split()):
+                found += [child, *_descendants(child)]
+    return found
 
 
-@pytest.mark.sitl
-def test_bench_killed_with_sigkill_leaves_a_file_that_recover_restores(tmp_path):
+def _bench_at_five_seconds(tmp_path):
+    """`hil run afc_converge` in a process group of its own, once its progress reached t = 5 s."""
     hil = shutil.which("hil", path=str(Path(sys.executable).parent))
     assert hil is not None
     bench = subprocess.Popen([hil, "run", "afc_converge", "--dut", "sitl", "--record-dir", str(tmp_path),
-                              "--no-report"], stderr=subprocess.PIPE, text=True, cwd=REPO)
-    sitl_pids = []
-    try:
-        assert bench.stderr is not None
-        for line in bench.stderr:
-            if line.strip().startswith("t = 5 /"):
-                break
-        else:
-            pytest.fail(f"the bench ended before t = 5 s (code {bench.wait()})")
-        sitl_pids = _children(bench.pid)
-        bench.send_signal(signal.SIGKILL)
-        bench.wait()
-    finally:
-        for pid in sitl_pids:
+                              "--no-report"], stderr=subprocess.PIPE, text=True, cwd=REPO,
+                             start_new_session=True)
+    assert bench.stderr is not None
+    for line in bench.stderr:
+        if line.strip().startswith("t = 5 /"):
+            return bench
+    code = bench.wait()
+    pytest.fail(f"the bench ended before t = 5 s (code {code})")
+
+
+@pytest.mark.sitl
+def test_bench_killed_with_sigkill_gets_its_recording_finished_by_the_writer_process(tmp_path):
+    bench = _bench_at_five_seconds(tmp_path)
+    below = _descendants(bench.pid)  # cf-sitl and the writer process
+    bench.send_signal(signal.SIGKILL)
+    bench.wait()
+    for pid in filter(_is_sitl, below):  # orphaned, it would wait for a link that never comes back
+        with contextlib.suppress(ProcessLookupError):
             os.kill(pid, signal.SIGKILL)
-        if bench.poll() is None:
-            bench.kill()
-            bench.wait()
+    for pid in below:
+        wait_for_exit(pid)
+    assert (tmp_path / "afc_converge.mcap").exists() and not (tmp_path / "afc_converge.mcap.part").exists()
+    recording = Recording.open(tmp_path / "afc_converge.mcap")
+    t, _ = recording.truth("0x33")
+    assert t[-1] > 4.5  # all the bench had handed over before the kill, not only what was flushed (4 s)
+    last = recording.events()[-1]
+    assert (last.level, last.message) == ("ERROR", BENCH_DIED)
+
+
+@pytest.mark.sitl
+def test_bench_and_writer_killed_with_sigkill_leave_a_file_that_hil_recover_restores(tmp_path, capsys):
+    bench = _bench_at_five_seconds(tmp_path)
+    below = _descendants(bench.pid)
+    os.killpg(bench.pid, signal.SIGKILL)  # the whole process group: bench, cf-sitl, writer process
+    bench.wait()
+    for pid in below:
+        wait_for_exit(pid)
     part = tmp_path / "afc_converge.mcap.part"
     assert part.exists() and not (tmp_path / "afc_converge.mcap").exists()
-    report = recover(part)
-    recording = Recording.open(report.path)
+    assert cli.main(["recover", str(part)]) == 0
+    assert "afc_converge.recovered.mcap" in capsys.readouterr().out
+    recording = Recording.open(tmp_path / "afc_converge.recovered.mcap")
     t, _ = recording.truth("0x33")
     assert t[-1] > 3.9  # flushed at each whole second of bench time: everything before 4 s survived
     assert any("recovered from a truncated file" in e.message for e in recording.events())
+
+
+def _is_sitl(pid):
+    with contextlib.suppress(OSError):
+        return "cf-sitl" in Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
+    return False
 
 
 def test_invalid_budget_file_is_refused_before_anything_starts(tmp_path, capsys):

@@ -1,12 +1,16 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Crash safety of the recorder: SIGKILL (then recover), SIGTERM, an exception inside ``with``, a
-program that never closes its recorder, the idle flush of a stalled run, and recovery of a file
-cut at arbitrary points, and reading an unfinished file as it stands (what the runner judges)."""
+"""Crash safety of the recorder: SIGKILL of the bench and its writer process (then recover), of the
+bench alone (its writer process finishes the file), of the writer process alone, SIGTERM, an
+exception inside ``with``, a program that never closes its recorder, a file-size limit, the idle
+flush of a stalled run, recovery of a file cut at arbitrary points, and reading an unfinished file
+as it stands (what the runner judges)."""
 
 from __future__ import annotations
 
+import errno
 import json
 import os
+import select
 import signal
 import subprocess
 import sys
@@ -18,9 +22,11 @@ from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader
 from test_recording_roundtrip import PROVENANCE, virtual_clock, write_every_topic
 
+from hil.recording.mcapfile import part_path
 from hil.recording.reader import Recording, RecordingError
 from hil.recording.recover import recover, recovered_path
-from hil.recording.writer import McapFile, Recorder, RecorderError, part_path
+from hil.recording.writer import Recorder, RecorderError
+from hil.recording.writer_process import BENCH_DIED
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -49,7 +55,7 @@ def main():
             k += 1
             stats = rec.stats
             if not reported and mode == "kill" and stats.flushes >= 2 and stats.flushed >= target:
-                print("flushed", stats.flushed, flush=True)
+                print("flushed", stats.flushed, rec.writer_pid, flush=True)
                 reported = True
             if not reported and mode == "term" and k >= target:
                 print("written", k, flush=True)
@@ -62,8 +68,9 @@ sys.exit(main())
 """
 
 
-def start_child(mode: str, path: Path, target: int) -> tuple[subprocess.Popen[str], int]:
-    """Start the writing child; return it and the count from the first line it prints."""
+def start_child(mode: str, path: Path, target: int) -> tuple[subprocess.Popen[str], list[int]]:
+    """Start the writing child in a process group of its own; return it and the numbers of the
+    first line it prints."""
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     proc = subprocess.Popen(
         [sys.executable, "-c", CHILD, mode, str(path), str(target), json.dumps(PROVENANCE)],
@@ -72,6 +79,7 @@ def start_child(mode: str, path: Path, target: int) -> tuple[subprocess.Popen[st
         text=True,
         cwd=REPO,
         env=env,
+        start_new_session=True,
     )
     assert proc.stdout is not None
     line = proc.stdout.readline()  # the child gives up after 60 s, so this returns
@@ -80,7 +88,20 @@ def start_child(mode: str, path: Path, target: int) -> tuple[subprocess.Popen[st
         pytest.fail(
             f"child printed nothing (rc {proc.returncode}): {proc.stderr.read() if proc.stderr else ''}"
         )
-    return proc, int(line.split()[1])
+    return proc, [int(word) for word in line.split()[1:]]
+
+
+def wait_for_exit(pid: int, timeout_s: float = 60.0) -> None:
+    """Wait until process ``pid`` (not necessarily our child) has ended."""
+    try:
+        fd = os.pidfd_open(pid)
+    except ProcessLookupError:
+        return
+    try:
+        if not select.select([fd], [], [], timeout_s)[0]:
+            pytest.fail(f"process {pid} still runs after {timeout_s} s")
+    finally:
+        os.close(fd)
 
 
 def assert_contiguous_truth(rec: Recording, count: int) -> None:
@@ -89,11 +110,14 @@ def assert_contiguous_truth(rec: Recording, count: int) -> None:
     np.testing.assert_allclose(xyz[:, 0], np.arange(count) * 1e-3)
 
 
-def test_sigkill_leaves_a_part_file_that_recovers_everything_flushed(tmp_path: Path) -> None:
+def test_sigkill_of_bench_and_writer_leaves_a_part_file_that_recovers_everything_flushed(
+    tmp_path: Path,
+) -> None:
     path = tmp_path / "killed.mcap"
-    proc, flushed = start_child("kill", path, 1500)
-    proc.send_signal(signal.SIGKILL)
+    proc, (flushed, writer) = start_child("kill", path, 1500)
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole process group, as a machine's OOM killer or a CI timeout
     proc.wait()
+    wait_for_exit(writer)
     assert proc.returncode == -signal.SIGKILL
     assert not path.exists() and part_path(path).exists()
     with pytest.raises(RecordingError, match="footer"):
@@ -111,9 +135,51 @@ def test_sigkill_leaves_a_part_file_that_recovers_everything_flushed(tmp_path: P
     assert (report.metadata, report.attachments) == (2, 0)  # provenance and clock
 
 
+def test_a_bench_killed_alone_gets_its_file_finished_by_the_writer_process(tmp_path: Path) -> None:
+    path = tmp_path / "orphaned.mcap"
+    proc, (flushed, writer) = start_child("kill", path, 1500)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    wait_for_exit(writer)
+    assert path.exists() and not part_path(path).exists()
+    rec = Recording.open(path)
+    _, xyz = rec.truth("0x26")
+    assert len(xyz) >= flushed >= 1500  # what was flushed, and what had reached the writer since
+    assert_contiguous_truth(rec, len(xyz))
+    last = rec.events()[-1]
+    assert (last.level, last.name, last.message) == ("ERROR", "bench", BENCH_DIED)
+
+
+def test_a_writer_process_killed_alone_fails_the_recorder_and_keeps_the_part_file(tmp_path: Path) -> None:
+    path = tmp_path / "writer-killed.mcap"
+    rec = Recorder(path, PROVENANCE, virtual_clock())
+    rec.truth(0, "0x26", (0.0, 0.0, 1.0))
+    os.kill(rec.writer_pid, signal.SIGKILL)
+    wait_for_exit(rec.writer_pid)
+    assert not rec.wait_flushed(10**9, timeout_s=30.0)  # returns as soon as the failure is known
+    with pytest.raises(RecorderError, match="killed by SIGKILL"):
+        rec.truth(1, "0x26", (0.0, 0.0, 1.0))
+    with pytest.raises(RecorderError, match="killed by SIGKILL"):
+        rec.close()
+    assert part_path(path).exists() and not path.exists()
+    recovered = Recording.open(recover(part_path(path)).path)
+    assert recovered.provenance["seed"] == PROVENANCE["seed"]
+
+
+def test_recover_refuses_a_file_a_live_recorder_is_writing(tmp_path: Path) -> None:
+    path = tmp_path / "live.mcap"
+    with Recorder(path, PROVENANCE, virtual_clock()) as rec:
+        rec.truth(0, "0x26", (0.0, 0.0, 1.0))
+        with pytest.raises(OSError, match="a live recorder is still writing it") as refused:
+            recover(part_path(path))
+        assert refused.value.errno == errno.EBUSY
+    assert not (tmp_path / "live.recovered.mcap").exists()
+    assert recover(path, tmp_path / "copy.mcap").messages == 1  # a finished file copies whole
+
+
 def test_sigterm_finishes_the_file(tmp_path: Path) -> None:
     path = tmp_path / "terminated.mcap"
-    proc, written = start_child("term", path, 200)
+    proc, (written,) = start_child("term", path, 200)
     proc.send_signal(signal.SIGTERM)
     proc.wait()
     assert proc.returncode == 128 + signal.SIGTERM
@@ -128,7 +194,7 @@ def test_sigterm_finishes_the_file(tmp_path: Path) -> None:
 
 def test_a_program_that_never_closes_its_recorder_still_gets_a_finished_file(tmp_path: Path) -> None:
     path = tmp_path / "forgotten.mcap"
-    proc, written = start_child("forget", path, 500)
+    proc, (written,) = start_child("forget", path, 500)
     assert proc.wait(timeout=60) == 0
     rec = Recording.open(path)
     assert_contiguous_truth(rec, written)
@@ -215,23 +281,46 @@ def test_recover_refuses_to_overwrite(tmp_path: Path) -> None:
         recover(full, tmp_path / "b.mcap")
 
 
-def test_a_writer_failure_reaches_the_caller_and_keeps_the_part_file(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    def disk_full(self: McapFile, *args: object, **kwargs: object) -> None:
-        raise OSError(28, "No space left on device")
+FILE_SIZE_LIMIT = 256 * 1024
+"""RLIMIT_FSIZE of the limited child: above the header, metadata and channels, below its frames."""
 
-    path = tmp_path / "full-disk.mcap"
-    with monkeypatch.context() as patch:
-        patch.setattr(McapFile, "message", disk_full)
-        rec = Recorder(path, PROVENANCE, virtual_clock())
-        rec.truth(0, "0x26", (0.0, 0.0, 1.0))
-        assert not rec.wait_flushed(1, timeout_s=30.0)  # returns as soon as the writer thread failed
-        with pytest.raises(RecorderError, match="No space left on device"):
-            rec.truth(1, "0x26", (0.0, 0.0, 1.0))
-        with pytest.raises(RecorderError, match="No space left on device"):
-            rec.close()
+LIMITED_CHILD = """
+import json, os, resource, sys
+from hil.recording.writer import Recorder, RecorderError, RunClock
+
+limit, path, provenance = int(sys.argv[1]), sys.argv[2], json.loads(sys.argv[3])
+resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))  # the writer process inherits it
+rec = Recorder(path, provenance, RunClock(1_700_000_000_000_000_000, "virtual"))
+outcome = {}
+try:
+    for k in range(1000):  # about 1 MB of frames that do not compress
+        rec.injected(k * 1_000_000, "0x2A", "A1", k, os.urandom(1000))
+    rec.flush()
+    outcome["flushed"] = rec.wait_flushed(1000, timeout_s=60.0)
+    rec.close()
+    outcome["closed"] = True
+except RecorderError as error:
+    outcome["error"] = str(error)
+print(json.dumps(outcome), flush=True)
+"""
+
+
+def test_a_writer_failure_reaches_the_caller_and_keeps_the_part_file(tmp_path: Path) -> None:
+    """A real write error (the file-size limit's EFBIG, as a full disk's ENOSPC) in the writer
+    process reaches the caller by name; the ``.part`` file keeps what was flushed."""
+    path = tmp_path / "limited.mcap"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    run = subprocess.run(
+        [sys.executable, "-c", LIMITED_CHILD, str(FILE_SIZE_LIMIT), str(path), json.dumps(PROVENANCE)],
+        capture_output=True, text=True, cwd=REPO, env=env, timeout=120, check=False,
+    )
+    assert run.returncode == 0, run.stderr
+    outcome = json.loads(run.stdout)
+    assert outcome.get("flushed") is False and "closed" not in outcome
+    assert "the writer process failed" in outcome["error"] and "File too large" in outcome["error"]
+    assert "OSError: [Errno 27] File too large" in run.stderr  # its traceback, for the person debugging
     assert part_path(path).exists() and not path.exists()
+    assert part_path(path).stat().st_size <= FILE_SIZE_LIMIT
     recovered = Recording.open(recover(part_path(path)).path)  # what was flushed is still evidence
     assert recovered.provenance["seed"] == PROVENANCE["seed"]
 

@@ -12,8 +12,8 @@ import pytest
 from test_recording_roundtrip import PROVENANCE, virtual_clock, write_every_topic
 
 from hil.recording import schema as s
+from hil.recording.mcapfile import McapFile
 from hil.recording.reader import Recording, RecordingError
-from hil.recording.writer import McapFile
 
 FULL_PROVENANCE = {**PROVENANCE, "created": "2026-01-01T00:00:00Z", "contract_version": s.CONTRACT_VERSION}
 
@@ -29,7 +29,7 @@ def hand_made(
     extra_channel: tuple[str, str] | None = None,
 ) -> Path:
     """A recording written without the Recorder, to leave something out on purpose."""
-    out = McapFile(path)
+    out = McapFile.create(path)
     if provenance is not None:
         out.metadata("provenance", provenance)
     if clock is not None:
