@@ -12,6 +12,12 @@ without telling anyone. :class:`AppLink` therefore enlarges that buffer (cflib's
 its socket in ``link.socket``) up to what the OS allows; :attr:`AppLink.rcvbuf_bytes` says what
 it got. Losses that still happen show up as sequence gaps (:class:`~hil.link.frames.RxError`),
 missing log samples, or an ACK that never comes (:class:`LinkTimeoutError`).
+
+On that link :meth:`AppLink.send_packets` also sends each packet itself, on the driver's socket,
+as the one datagram cflib's UDP driver would send (the CRTP header byte, then the payload):
+going through ``Crazyflie.send_packet`` cost about as much again as the syscall (a packet object,
+per-byte repacking, a lock, callbacks) for each of the ~80,000 packets of a 60 s run. A send that
+fails goes through cflib after all, which reports the link error its own way.
 """
 
 from __future__ import annotations
@@ -24,6 +30,7 @@ from typing import Any, TypeVar
 
 from cflib.crazyflie.platformservice import APP_CHANNEL
 from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
+from cflib.crtp.udpdriver import UdpDriver
 
 from hil.link import frames as lf
 
@@ -33,6 +40,18 @@ APP_HEADER = CRTPPort.PLATFORM << 4 | APP_CHANNEL
 """CRTP header of an app-channel packet (port and channel; cflib sets the legacy bits)."""
 UDP_RCVBUF_BYTES = 4 << 20
 """Receive buffer asked for on a UDP link (Linux grants at most net.core.rmem_max)."""
+
+
+APP_HEADER_BYTE = bytes((CRTPPacket(APP_HEADER).header,))
+"""The header byte cflib puts on the wire for an app-channel packet."""
+
+
+def _datagram_sender(cf: Any) -> Callable[[bytes], object] | None:
+    """``send`` of the socket of cflib's UDP driver, if that is ``cf``'s link."""
+    link = getattr(cf, "link", None)
+    if isinstance(link, UdpDriver) and isinstance(link.socket, socket.socket):
+        return link.socket.send
+    return None
 
 
 def _enlarge_udp_buffer(cf: Any) -> int:
@@ -60,6 +79,7 @@ class AppLink:
         self.now_us: int | None = None
         """DUT time of the latest HELLO_ACK or ACK received through :meth:`hello` / :meth:`advance`."""
         self.rcvbuf_bytes = _enlarge_udp_buffer(cf)
+        self._datagram = _datagram_sender(cf)
         """The UDP link's receive buffer in bytes after enlarging it (0: not a UDP link)."""
         cf.appchannel.packet_received.add_callback(self._on_packet)
 
@@ -82,9 +102,18 @@ class AppLink:
 
     def send_packets(self, packets: Sequence[bytes]) -> None:
         """Sends raw app-channel payloads as given (tests drop or reorder them on purpose): the packets
-        ``cf.appchannel.send_packet`` would build, handed to ``cf.send_packet`` directly."""
-        send = self._cf.send_packet
+        ``cf.appchannel.send_packet`` would build, handed to ``cf.send_packet`` directly, or on a UDP
+        link, the datagrams it would send (see the module's text)."""
+        datagram, send = self._datagram, self._cf.send_packet
         for p in packets:
+            if len(p) > lf.MTU:
+                raise ValueError(f"app-channel payload of {len(p)} bytes, the link's MTU is {lf.MTU}")
+            if datagram is not None:
+                try:
+                    datagram(APP_HEADER_BYTE + p)
+                    continue
+                except OSError:  # cflib reports it (link error callback), as for its own sends
+                    pass
             send(CRTPPacket(APP_HEADER, p))
 
     def send(self, msg: lf.Down) -> None:
