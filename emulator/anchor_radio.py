@@ -37,7 +37,9 @@ import numpy as np
 from emulator.channel import Draws
 from emulator.clock import Dw1000Clock
 from emulator.clock_correction import ANCHOR_WEIGHTS, ClockCorrection
-from emulator.codecs.tdoa3 import Remote, RemoteEntry, Tdoa3Packet, pack_frame
+from emulator.codecs.lpp import pack_position
+from emulator.codecs.mac import anchor_header_bytes
+from emulator.codecs.tdoa3 import Remote, RemoteEntry, Tdoa3Packet, pack_payload
 from emulator.constants import ANTENNA_DELAY_TICKS, DW_TICK_HZ, MASK32
 
 SYSTEM_TX_FREQ_HZ: Final = 400.0
@@ -115,6 +117,10 @@ class AnchorRadio:
         self.position = position
         self.clock = clock
         self.boot_s = boot_s
+        # A frame is the MAC header, the payload and the position LPP (``tdoa3.pack_frame``): the
+        # first and the last are the same in every packet of this anchor, so they are packed once.
+        self._header = anchor_header_bytes(anchor_id)
+        self._position_lpp = pack_position(position, "tdoa3.position")
         self._delays = Draws(lambda n: schedule_rng.integers(0, DELAY_RANDOM_INTERVAL_MS, n))
         self._lists_rng = lists_rng
         self.seq = 0
@@ -229,7 +235,7 @@ class AnchorRadio:
         tx_time = self.tx_time = tx_ticks & MASK32
         seq = self.seq = (self.seq + 1) & 0x7F
         remotes = self._remote_entries()
-        frame = pack_frame(self.anchor_id, seq, tx_time, remotes, self.position)
+        frame = self._header + pack_payload(seq, tx_time, remotes, None) + self._position_lpp
         return AnchorTx(setup_s, tx_ticks, self.clock.time_of(tx_ticks), seq, tx_time, remotes, self.position,
                         frame)
 
