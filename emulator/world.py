@@ -143,15 +143,41 @@ class WorldStats:
         return sum(self.received.values())
 
 
+class _Device:
+    """One anchor or present agent as the event loop sees it: where it is, what it sends, and who
+    listens to it (the attributes the hot paths read instead of looking the name up in dicts)."""
+
+    __slots__ = ("agent", "jitter", "listeners", "name", "position", "radio", "sent", "thesis")
+
+    def __init__(self, name: str, position: tuple[float, float, float], radio: AnchorRadio | None,
+                 agent: int) -> None:
+        self.name = name
+        self.position = position
+        """True position (anchors: fixed; agents: as of the latest refresh, the DUT's at its latest use)."""
+        self.radio = radio
+        """The anchor radio of an anchor, else None."""
+        self.agent = agent
+        """The agent index of an agent, else -1."""
+        self.jitter: Draws | None = None
+        """An emulated agent's P2P period jitter under the ``rate`` policy."""
+        self.thesis: _ThesisAgent | None = None
+        """An emulated agent's trigger state under the ``thesis`` policy."""
+        self.listeners: list[tuple[list[_Listener], tuple[str, ...]] | None] = [None, None, None]
+        """Per frame kind, who processes this device's frames and their names (made on first use)."""
+        self.sent = 0
+        """Frames sent since :attr:`World.stats` last took the count."""
+
+
 class _Listener:
     """A device that processes frames of one kind from one sender, with what it needs for that."""
 
-    __slots__ = ("agent", "clock", "link", "name", "observed", "radio", "received", "stamped",
+    __slots__ = ("agent", "clock", "device", "link", "name", "observed", "radio", "received", "stamped",
                  "static_prop_s")
 
-    def __init__(self, name: str, link: Link, clock: Dw1000Clock, static_prop_s: float,
+    def __init__(self, device: _Device, link: Link, clock: Dw1000Clock, static_prop_s: float,
                  radio: AnchorRadio | None, agent: int, observed: bool) -> None:
-        self.name = name
+        self.device = device
+        self.name = device.name
         self.link = link
         self.clock = clock
         self.static_prop_s = static_prop_s
@@ -232,11 +258,11 @@ class World:
         """The bound method, made once (the air space asks for it with every frame)."""
         self._order = 0
         """Tie-break of the event heaps: events at the same time run in the order they were made."""
-        self._setups: list[tuple[float, int, str]] = []
+        self._setups: list[tuple[float, int, _Device]] = []
         self._settles: list[tuple[float, int, _OnAir]] = []
         self._pending_out: list[Reception] = []
         self._returned_until = 0.0
-        self._pos: dict[str, tuple[float, float, float]] = {}
+        self._device: dict[str, _Device] = {}
         self._clocks: dict[str, Dw1000Clock] = {}
         self._anchors: dict[str, AnchorRadio] = {}
         self._build_anchors()
@@ -248,8 +274,6 @@ class World:
         self._other_listeners = tuple(dict.fromkeys((*self._anchors, *self._emulated_names, *self._observed)))
         self._shr = self.params.shr_s
         self._dut_moves = dut_position is not None
-        self._listener_cache: tuple[dict[str, tuple[list[_Listener], tuple[str, ...]]], ...] = ({}, {}, {})
-        """Per frame kind, per sender: the listeners and their names."""
         self._dut_set: tuple[float, float, float] | None = None
         for name in self._clocks:
             self._stats.received[name] = 0
@@ -272,9 +296,9 @@ class World:
                                 generator(self.seed, Purpose.ANCHOR_LISTS, code))
             self._anchors[name] = radio
             self._clocks[name] = clock
-            self._pos[name] = spec.position
+            device = self._device[name] = _Device(name, spec.position, radio, -1)
             self._stats.frames_sent[name] = 0
-            self._push_setup(radio.next_setup_s, name)
+            self._push_setup(radio.next_setup_s, device)
 
     def _build_agents(self) -> None:
         sc = self.scenario
@@ -283,23 +307,26 @@ class World:
         self._radio_ids = sc.formation.ids
         self._agent_index = {agent_name(self._radio_ids[i]): i for i in sc.present}
         self._emulated_names = tuple(sc.agent_name(i) for i in sc.emulated)
-        self._thesis: dict[str, _ThesisAgent] = {}
-        self._p2p_jitter: dict[str, Draws] = {}
+        self._thesis: list[tuple[_Device, _ThesisAgent]] = []
+        self._agents: list[_Device] = []
         for name, index in self._agent_index.items():
             code = device_code(name)
             self._clocks[name] = Dw1000Clock.draw(generator(self.seed, Purpose.CLOCK, code), sc.clocks,
                                                   start_s=-WARMUP_S)
-            self._pos[name] = sc.starts[index]
+            self._agents.append(_Device(name, sc.starts[index], None, index))
+            self._device[name] = self._agents[-1]
             self._stats.frames_sent[name] = 0
         self._p2p_period = 1.0 / sc.p2p.rate_hz
         jitter_s = sc.p2p.jitter_s
         for name in self._emulated_names:
+            device = self._device[name]
             rng = generator(self.seed, Purpose.P2P_SCHEDULE, device_code(name))
             if sc.p2p.policy == "thesis":
-                self._thesis[name] = _ThesisAgent(rng)
+                device.thesis = _ThesisAgent(rng)
+                self._thesis.append((device, device.thesis))
             else:
-                self._push_setup(float(rng.uniform(0.0, self._p2p_period)), name)
-                self._p2p_jitter[name] = _uniform_draws(rng, jitter_s)
+                self._push_setup(float(rng.uniform(0.0, self._p2p_period)), device)
+                device.jitter = _uniform_draws(rng, jitter_s)
 
     def _check_observed(self, observe: Sequence[str] | None) -> tuple[str, ...]:
         names = tuple(observe) if observe is not None else (self.dut_name,)
@@ -313,10 +340,12 @@ class World:
     @property
     def stats(self) -> WorldStats:
         """Counters since the world was made (warm-up included)."""
-        received = self._stats.received
-        for cache in self._listener_cache:
-            for listeners, _ in cache.values():
-                for spec in listeners:
+        received, sent = self._stats.received, self._stats.frames_sent
+        for device in self._device.values():
+            sent[device.name] += device.sent
+            device.sent = 0
+            for found in device.listeners:
+                for spec in found[0] if found is not None else ():
                     received[spec.name] += spec.received
                     spec.received = 0
         return self._stats
@@ -343,7 +372,7 @@ class World:
     def agent_positions(self) -> dict[str, tuple[float, float, float]]:
         """True positions of the agents at :attr:`now_s` (``truth().agents``, without the clock states)."""
         self._refresh_agents(self._now)
-        return {name: self._pos[name] for name in self._agent_index}
+        return {device.name: device.position for device in self._agents}
 
     def advance(self, t_end_s: float) -> list[Reception]:
         """Run the world to ``t_end_s``; the observed receptions with t_s in (now, t_end], in time order."""
@@ -370,20 +399,21 @@ class World:
         setup = t_s - P2P_TX_DELAY_S
         if setup < self._loop_time:
             self._stats.late_injections += 1
-        self._pos[sender] = _xyz(self._dut_position(t_s))
+        device = self._device[sender]
+        device.position = _xyz(self._dut_position(t_s))
         if isinstance(body, Tdoa3Packet):
             remotes = tuple((e.anchor_id, e.seq, e.rx_time, e.tof) for e in body.remotes)
-            on_air = self._put_on_air(sender, setup, t_s, data, _TDOA3)
+            on_air = self._put_on_air(device, setup, t_s, data, _TDOA3)
             on_air.set_tdoa3(data[13], body.seq, body.tx_time, remotes)
         elif isinstance(body, P2pFrame):
-            self._put_on_air(sender, setup, t_s, data, _P2P).position = body.position
+            self._put_on_air(device, setup, t_s, data, _P2P).position = body.position
         else:
-            self._put_on_air(sender, setup, t_s, data, _OTHER)
+            self._put_on_air(device, setup, t_s, data, _OTHER)
 
     # -- event loop --------------------------------------------------------------------------------
-    def _push_setup(self, t_s: float, name: str) -> None:
+    def _push_setup(self, t_s: float, device: _Device) -> None:
         self._order += 1
-        heapq.heappush(self._setups, (t_s, self._order, name))
+        heapq.heappush(self._setups, (t_s, self._order, device))
 
     def _run(self, horizon: float) -> None:
         setups, settles = self._setups, self._settles
@@ -399,35 +429,35 @@ class World:
                 if next_setup > horizon:
                     return
                 self._loop_time = next_setup
-                _, _, name = heapq.heappop(setups)
+                device = heapq.heappop(setups)[2]
                 self._air.release(next_setup)
-                if name in self._anchors:
-                    self._anchor_setup(name)
+                radio = device.radio
+                if radio is not None:
+                    self._anchor_setup(device, radio)
                 else:
-                    self._agent_setup(name, next_setup)
+                    self._agent_setup(device, next_setup)
 
-    def _anchor_setup(self, name: str) -> None:
-        radio = self._anchors[name]
+    def _anchor_setup(self, device: _Device, radio: AnchorRadio) -> None:
         tx = radio.transmit()
-        self._push_setup(radio.next_setup_s, name)
-        on_air = self._put_on_air(name, tx.setup_s, tx.tx_s, tx.frame, _TDOA3)
+        self._push_setup(radio.next_setup_s, device)
+        on_air = self._put_on_air(device, tx.setup_s, tx.tx_s, tx.frame, _TDOA3)
         on_air.set_tdoa3(radio.anchor_id, tx.seq, tx.tx_time, tx.remotes)
 
-    def _agent_setup(self, name: str, t_s: float) -> None:
-        index = self._agent_index[name]
-        jitter = self._p2p_jitter.get(name)
+    def _agent_setup(self, device: _Device, t_s: float) -> None:
+        index = device.agent
+        jitter = device.jitter
         if jitter is not None:
-            self._push_setup(t_s + self._p2p_period + jitter.next(), name)
+            self._push_setup(t_s + self._p2p_period + jitter.next(), device)
         tx_s = t_s + P2P_TX_DELAY_S
         self._refresh_agents(t_s, force=False)
         position = self.swarm.broadcast(index, tx_s)
         if position is None:
-            thesis = self._thesis.get(name)
+            thesis = device.thesis
             if thesis is not None:
                 thesis.pending = False
             return
         frame = pack_p2p(self._radio_ids[index], position)
-        self._put_on_air(name, t_s, tx_s, frame, _P2P).position = position
+        self._put_on_air(device, t_s, tx_s, frame, _P2P).position = position
 
     def _refresh_agents(self, t_s: float, force: bool = True) -> None:
         """Step the swarm to ``t_s`` and take the agents' positions (at most every dt_s unless forced)."""
@@ -441,55 +471,53 @@ class World:
             # Unchanged, it needs no new set: the swarm never moves the DUT's row by itself.
             self.swarm.set_dut_position(dut)
             self._dut_set = dut
-        pos = self._pos
-        for name, index in self._agent_index.items():
-            pos[name] = self.swarm.position(index) if name != self.dut_name else dut
+        for device in self._agents:
+            device.position = self.swarm.position(device.agent) if device.name != self.dut_name else dut
 
-    def _put_on_air(self, sender: str, setup_s: float, tx_s: float, frame: bytes, kind: int) -> _OnAir:
+    def _put_on_air(self, sender: _Device, setup_s: float, tx_s: float, frame: bytes, kind: int) -> _OnAir:
         """Put a frame on the air: its air time, collisions, each listener's arrival; settle it later."""
         end_s = tx_s + self.params.after_rmarker_s(len(frame))
-        air = AirFrame(sender, setup_s, tx_s - self._shr, tx_s, end_s)
+        air = AirFrame(sender.name, setup_s, tx_s - self._shr, tx_s, end_s)
         if tx_s >= 0.0 and self._dut_moves:
-            self._pos[self.dut_name] = _xyz(self._dut_position(tx_s))
-        pos = self._pos
-        here = pos[sender]
+            self._device[self.dut_name].position = _xyz(self._dut_position(tx_s))
+        here = sender.position
         c = SPEED_OF_LIGHT
         dist = math.dist
-        listeners, receivers = self._listeners(sender, kind)
+        found = sender.listeners[kind]
+        if found is None:
+            found = sender.listeners[kind] = self._listeners(sender.name, kind)
+        listeners, receivers = found
         arrivals = [tx_s + (spec.static_prop_s if spec.static_prop_s >= 0.0
-                            else dist(here, pos[spec.name]) / c) for spec in listeners]
+                            else dist(here, spec.device.position) / c) for spec in listeners]
         self._air.add(air, receivers, self._prop_s)
-        self._stats.frames_sent[sender] += 1
+        sender.sent += 1
         on_air = _OnAir(air, frame, listeners, arrivals)
-        on_air.sender_index = self._agent_index.get(sender, -1)
+        on_air.sender_index = sender.agent
         self._order += 1
         heapq.heappush(self._settles, (end_s + self._max_prop, self._order, on_air))
         return on_air
 
     def _listeners(self, sender: str, kind: int) -> tuple[list[_Listener], tuple[str, ...]]:
         """Who processes a frame of this kind from this sender, with what each needs, and their names
-        (cached)."""
-        cache = self._listener_cache[kind]
-        found = cache.get(sender)
-        if found is None:
-            names = (self._tdoa3_listeners if kind == _TDOA3 else self._p2p_listeners if kind == _P2P
-                     else self._other_listeners)
-            listeners = []
-            for rx in names:
-                if rx == sender:
-                    continue
-                radio = self._anchors.get(rx) if kind == _TDOA3 else None
-                static = sender in self._anchors and rx in self._anchors
-                prop = self._prop(sender, rx) if static else -1.0
-                agent = self._agent_index.get(rx, -1) if kind == _P2P and rx in self._emulated_names else -1
-                observed = rx in self._observed
-                link = self.channel.link(sender, rx)
-                listeners.append(_Listener(rx, link, self._clocks[rx], prop, radio, agent, observed))
-            found = cache[sender] = (listeners, tuple(spec.name for spec in listeners))
-        return found
+        (the sender's device keeps them)."""
+        names = (self._tdoa3_listeners if kind == _TDOA3 else self._p2p_listeners if kind == _P2P
+                 else self._other_listeners)
+        listeners = []
+        for rx in names:
+            if rx == sender:
+                continue
+            radio = self._anchors.get(rx) if kind == _TDOA3 else None
+            static = sender in self._anchors and rx in self._anchors
+            prop = self._prop(sender, rx) if static else -1.0
+            agent = self._agent_index.get(rx, -1) if kind == _P2P and rx in self._emulated_names else -1
+            observed = rx in self._observed
+            link = self.channel.link(sender, rx)
+            device = self._device[rx]
+            listeners.append(_Listener(device, link, self._clocks[rx], prop, radio, agent, observed))
+        return listeners, tuple(spec.name for spec in listeners)
 
     def _prop(self, tx: str, rx: str) -> float:
-        return math.dist(self._pos[tx], self._pos[rx]) / SPEED_OF_LIGHT
+        return math.dist(self._device[tx].position, self._device[rx].position) / SPEED_OF_LIGHT
 
     def _settle(self, on_air: _OnAir, t_s: float) -> None:
         """The frame has left the air everywhere: draw each listener's link loss and RX stamp, deliver."""
@@ -500,13 +528,16 @@ class World:
         k = ANTENNA_DELAY_TICKS
         mask = MASK40
         arrivals = on_air.arrivals
+        sender_id, seq, tx_time, remotes = on_air.sender_id, on_air.seq, on_air.tx_time, on_air.remotes
         position = on_air.position
+        # The sender's agent index when the emulated agents may hear its position, else -1.
+        heard_from = on_air.sender_index if position is not None else -1
+        returned_until = self._returned_until
         for i, spec in enumerate(on_air.listeners):
-            rx = spec.name
             link = spec.link
             cause = link.loss()  # every listener's link moves on by one frame, lost or not
             if lost:
-                cause = lost.get(rx, cause)
+                cause = lost.get(spec.name, cause)
             if cause is not None:
                 losses[cause] += 1
                 continue
@@ -517,31 +548,30 @@ class World:
                 stamp = round_half_even(spec.clock.ticks(t_arr) + k + link.error_ticks()) & mask
             radio = spec.radio
             if radio is not None:
-                radio.receive(t_arr + tail, stamp, on_air.sender_id, on_air.seq, on_air.tx_time,
-                              on_air.remotes)
-            if spec.agent >= 0 and position is not None and on_air.sender_index >= 0:
-                self.swarm.hear(spec.agent, on_air.sender_index, position, air.rmarker_s)
-            if spec.observed and t_arr > self._returned_until:
-                self._pending_out.append(Reception(t_arr, rx, air.sender, stamp, on_air.frame))
+                radio.receive(t_arr + tail, stamp, sender_id, seq, tx_time, remotes)
+            if spec.agent >= 0 and heard_from >= 0 and position is not None:
+                self.swarm.hear(spec.agent, heard_from, position, air.rmarker_s)
+            if spec.observed and t_arr > returned_until:
+                self._pending_out.append(Reception(t_arr, spec.name, air.sender, stamp, on_air.frame))
         if self._thesis:
             self._thesis_events(air, t_s)
 
     def _thesis_events(self, air: AirFrame, t_s: float) -> None:
-        for name, agent in self._thesis.items():
-            if name == air.sender:
+        for device, agent in self._thesis:
+            if device.name == air.sender:
                 agent.pending = False
-            elif air.lost.get(name) == "half_duplex":
+            elif air.lost.get(device.name) == "half_duplex":
                 continue
-            self._thesis_try(name, agent, t_s)
+            self._thesis_try(device, agent, t_s)
 
-    def _thesis_try(self, name: str, agent: _ThesisAgent, t_s: float) -> None:
+    def _thesis_try(self, device: _Device, agent: _ThesisAgent, t_s: float) -> None:
         if agent.pending or t_s < 0.0:
             return
         now_ms = math.floor((t_s - agent.boot_s) * 1000.0)
         if agent.next_tx_tick < now_ms:
             agent.pending = True
             agent.next_tx_tick = now_ms + int(agent.delays.next())
-            self._push_setup(t_s, name)
+            self._push_setup(t_s, device)
 
 
 def _uniform_draws(rng: np.random.Generator, half_width: float) -> Draws:
