@@ -15,21 +15,22 @@ the other way round, ``0.9 * old + 0.1 * candidate``: construct with the ``ANCHO
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Final
 
 from emulator.constants import MASK32
 
-ACCEPTED_NOISE = 0.03e-6
+ACCEPTED_NOISE: Final = 0.03e-6
 """``CLOCK_CORRECTION_ACCEPTED_NOISE``: the gate, 0.03 ppm."""
-FILTER = 0.1
+FILTER: Final = 0.1
 """``CLOCK_CORRECTION_FILTER``: weight of the *old* estimate in the tag's low-pass filter."""
 TAG_WEIGHTS = (FILTER, 1.0 - FILTER)
 """(old, new) weights as the tag computes them: ``old * 0.1 + new * (1.0 - 0.1)``."""
 ANCHOR_WEIGHTS = (1.0 - FILTER, FILTER)
 """(old, new) weights as the anchor computes them: ``old * (1.0 - 0.1) + new * 0.1``."""
-BUCKET_MAX = 4
-MAX_CLOCK_DEVIATION_SPEC = 10e-6
-SPEC_MIN = 1.0 - MAX_CLOCK_DEVIATION_SPEC * 2
-SPEC_MAX = 1.0 + MAX_CLOCK_DEVIATION_SPEC * 2
+BUCKET_MAX: Final = 4
+MAX_CLOCK_DEVIATION_SPEC: Final = 10e-6
+SPEC_MIN: Final = 1.0 - MAX_CLOCK_DEVIATION_SPEC * 2
+SPEC_MAX: Final = 1.0 + MAX_CLOCK_DEVIATION_SPEC * 2
 
 
 def candidate_ratio(new_ref: int, old_ref: int, new_x: int, old_x: int, mask: int = MASK32) -> float:
