@@ -93,6 +93,21 @@ class AgentEvent:
             raise ValueError(f"velocity: must be 3 finite numbers, got {self.velocity}")
 
 
+class _Heard:
+    """A P2P position an emulated agent received, waiting for the step it counts from (a native
+    object: the compiled module passes it on from step to step without re-boxing its fields)."""
+
+    __slots__ = ("receiver", "sender", "t_s", "x", "y", "z")
+
+    def __init__(self, t_s: float, receiver: int, sender: int, x: float, y: float, z: float) -> None:
+        self.t_s = t_s
+        self.receiver = receiver
+        self.sender = sender
+        self.x = x
+        self.y = y
+        self.z = z
+
+
 class Swarm:
     """The emulated agents of one run; ``dut_index`` is the agent the DUT replaces (None = none).
 
@@ -124,7 +139,7 @@ class Swarm:
         self._heard = [0.0] * (n * n * d)
         """What agent i last heard of agent j (law axes), at (i n + j) d."""
         self._heard_t = [[_NEVER] * n for _ in range(n)]
-        self._pending: list[tuple[float, int, int, float, float, float]] = []
+        self._pending: list[_Heard] = []
         stress = formation.weights.copy()
         np.fill_diagonal(stress, 0.0)  # the law never reads the diagonal (fc.c)
         self._stress: list[float] = stress.ravel().tolist()
@@ -189,7 +204,7 @@ class Swarm:
         if not (_finite(x) and _finite(y) and _finite(z)):
             self.rejected_receptions += 1
             return
-        self._pending.append((t_s, receiver, sender, x, y, z))
+        self._pending.append(_Heard(t_s, receiver, sender, x, y, z))
 
     def set_dut_position(self, position: Sequence[float] | FloatArray) -> None:
         """Set the DUT's true position (the bench's plant integrates it)."""
@@ -287,15 +302,16 @@ class Swarm:
 
     def _deliver(self) -> None:
         """Make the receptions due by the start of this step the latest known positions."""
-        later: list[tuple[float, int, int, float, float, float]] = []
+        later: list[_Heard] = []
         n, d = self._n, self._d
         due = self._t + _EPS
         heard = self._heard
         for reception in self._pending:
-            t_s, receiver, sender, x, y, z = reception
+            t_s = reception.t_s
             if t_s > due:
                 later.append(reception)
                 continue
+            receiver, sender = reception.receiver, reception.sender
             times = self._heard_t[receiver]
             if t_s < times[sender]:
                 continue
@@ -303,11 +319,11 @@ class Swarm:
                 self._known_stress[receiver * n + sender] = self._stress[receiver * n + sender]
             times[sender] = t_s
             at = (receiver * n + sender) * d
-            heard[at] = x
+            heard[at] = reception.x
             if d > 1:
-                heard[at + 1] = y
+                heard[at + 1] = reception.y
             if d > 2:
-                heard[at + 2] = z
+                heard[at + 2] = reception.z
         self._pending = later
 
     def _coefficients(self, h: float) -> tuple[float, float, float, float]:
