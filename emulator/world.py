@@ -45,7 +45,7 @@ import heapq
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Final
+from typing import Final, cast
 
 import numpy as np
 
@@ -81,6 +81,12 @@ MAX_RANGE_M: Final = 100.0
 """Bound on any device-to-device distance, for the air-time margins (UWB does not reach further)."""
 LOSS_CAUSES: Final = tuple(sorted(LOSS_PRIORITY, key=LOSS_PRIORITY.__getitem__))
 _THESIS_DELAY_MS: Final = 10
+# Module attributes the event loop uses for every event, bound once: compiled, a Final name is a
+# static of the module, where ``heapq.heappush`` would be an attribute lookup at every call.
+_HEAPPUSH: Final = heapq.heappush
+_HEAPPOP: Final = heapq.heappop
+_DIST: Final = math.dist
+_INF: Final = math.inf
 
 
 class Reception:
@@ -152,8 +158,10 @@ class _Device:
     def __init__(self, name: str, position: tuple[float, float, float], radio: AnchorRadio | None,
                  agent: int) -> None:
         self.name = name
-        self.position = position
-        """True position (anchors: fixed; agents: as of the latest refresh, the DUT's at its latest use)."""
+        self.position: tuple[float, ...] = position
+        """True position (anchors: fixed; agents: as of the latest refresh, the DUT's at its latest use).
+        Typed as a variable-length tuple so that the compiled module keeps the tuple object: a fixed
+        (x, y, z) would be unboxed and boxed again for every ``math.dist``."""
         self.radio = radio
         """The anchor radio of an anchor, else None."""
         self.agent = agent
@@ -372,7 +380,7 @@ class World:
     def agent_positions(self) -> dict[str, tuple[float, float, float]]:
         """True positions of the agents at :attr:`now_s` (``truth().agents``, without the clock states)."""
         self._refresh_agents(self._now)
-        return {device.name: device.position for device in self._agents}
+        return {device.name: cast(tuple[float, float, float], device.position) for device in self._agents}
 
     def advance(self, t_end_s: float) -> list[Reception]:
         """Run the world to ``t_end_s``; the observed receptions with t_s in (now, t_end], in time order."""
@@ -413,23 +421,23 @@ class World:
     # -- event loop --------------------------------------------------------------------------------
     def _push_setup(self, t_s: float, device: _Device) -> None:
         self._order += 1
-        heapq.heappush(self._setups, (t_s, self._order, device))
+        _HEAPPUSH(self._setups, (t_s, self._order, device))
 
     def _run(self, horizon: float) -> None:
         setups, settles = self._setups, self._settles
         while True:
-            next_setup = setups[0][0] if setups else math.inf
-            next_settle = settles[0][0] if settles else math.inf
+            next_setup = setups[0][0] if setups else _INF
+            next_settle = settles[0][0] if settles else _INF
             if next_settle <= next_setup:
                 if next_settle > horizon:
                     return
                 self._loop_time = next_settle
-                self._settle(heapq.heappop(settles)[2], next_settle)
+                self._settle(_HEAPPOP(settles)[2], next_settle)
             else:
                 if next_setup > horizon:
                     return
                 self._loop_time = next_setup
-                device = heapq.heappop(setups)[2]
+                device = _HEAPPOP(setups)[2]
                 self._air.release(next_setup)
                 radio = device.radio
                 if radio is not None:
@@ -482,7 +490,7 @@ class World:
             self._device[self.dut_name].position = _xyz(self._dut_position(tx_s))
         here = sender.position
         c = SPEED_OF_LIGHT
-        dist = math.dist
+        dist = _DIST
         found = sender.listeners[kind]
         if found is None:
             found = sender.listeners[kind] = self._listeners(sender.name, kind)
@@ -494,7 +502,7 @@ class World:
         on_air = _OnAir(air, frame, listeners, arrivals)
         on_air.sender_index = sender.agent
         self._order += 1
-        heapq.heappush(self._settles, (end_s + self._max_prop, self._order, on_air))
+        _HEAPPUSH(self._settles, (end_s + self._max_prop, self._order, on_air))
         return on_air
 
     def _listeners(self, sender: str, kind: int) -> tuple[list[_Listener], tuple[str, ...]]:
@@ -517,7 +525,7 @@ class World:
         return listeners, tuple(spec.name for spec in listeners)
 
     def _prop(self, tx: str, rx: str) -> float:
-        return math.dist(self._device[tx].position, self._device[rx].position) / SPEED_OF_LIGHT
+        return _DIST(self._device[tx].position, self._device[rx].position) / SPEED_OF_LIGHT
 
     def _settle(self, on_air: _OnAir, t_s: float) -> None:
         """The frame has left the air everywhere: draw each listener's link loss and RX stamp, deliver."""
