@@ -285,6 +285,8 @@ class World:
         self._dut_set: tuple[float, float, float] | None = None
         for name in self._clocks:
             self._stats.received[name] = 0
+        self._lost_bernoulli = self._lost_burst = self._lost_collision = self._lost_half_duplex = 0
+        """Receptions lost since :attr:`stats` last took the count, by cause (native ints in the hot loop)."""
         self._refresh_period = scenario.swarm.dt_s
         self._next_refresh = 0.0
         self._loop_time = -WARMUP_S
@@ -348,7 +350,12 @@ class World:
     @property
     def stats(self) -> WorldStats:
         """Counters since the world was made (warm-up included)."""
-        received, sent = self._stats.received, self._stats.frames_sent
+        received, sent, losses = self._stats.received, self._stats.frames_sent, self._stats.losses
+        losses["bernoulli"] += self._lost_bernoulli
+        losses["burst"] += self._lost_burst
+        losses["collision"] += self._lost_collision
+        losses["half_duplex"] += self._lost_half_duplex
+        self._lost_bernoulli = self._lost_burst = self._lost_collision = self._lost_half_duplex = 0
         for device in self._device.values():
             sent[device.name] += device.sent
             device.sent = 0
@@ -531,7 +538,6 @@ class World:
         """The frame has left the air everywhere: draw each listener's link loss and RX stamp, deliver."""
         air = on_air.air
         lost = air.lost
-        losses = self._stats.losses
         tail = air.end_s - air.rmarker_s
         k = ANTENNA_DELAY_TICKS
         mask = MASK40
@@ -547,7 +553,7 @@ class World:
             if lost:
                 cause = lost.get(spec.name, cause)
             if cause is not None:
-                losses[cause] += 1
+                self._count_loss(cause)
                 continue
             spec.received += 1
             t_arr = arrivals[i]
@@ -563,6 +569,18 @@ class World:
                 self._pending_out.append(Reception(t_arr, spec.name, air.sender, stamp, on_air.frame))
         if self._thesis:
             self._thesis_events(air, t_s)
+
+    def _count_loss(self, cause: str) -> None:
+        """One reception lost, by cause (one of LOSS_CAUSES; the most frequent are tested first)."""
+        if cause == "collision":
+            self._lost_collision += 1
+        elif cause == "half_duplex":
+            self._lost_half_duplex += 1
+        elif cause == "bernoulli":
+            self._lost_bernoulli += 1
+        else:
+            assert cause == "burst", cause
+            self._lost_burst += 1
 
     def _thesis_events(self, air: AirFrame, t_s: float) -> None:
         for device, agent in self._thesis:
