@@ -129,9 +129,11 @@ class AnchorRadio:
         self.average_tx_delay_ms = int(1000.0 / ANCHOR_MIN_TX_FREQ_HZ)
         self._next_tx_tick = 0
         self._next_list_update = 0
-        self._rx_count: dict[int, int] = {}
+        self._heard: set[int] = set()
+        """The ids heard since the last list update (the firmware counts them; only the ids matter)."""
         self._contexts: dict[int, RemoteContext] = {}
-        self._remote_tx_ids: list[int] = []
+        self._remote_tx: list[RemoteContext] = []
+        """The contexts of the remotes a packet reports, in order (the first 8 picked)."""
         self.next_setup_s = self._tick_time(1)
         """True time of the next TX setup: the first tick with ``nextTxTick < now``."""
 
@@ -149,7 +151,7 @@ class AnchorRadio:
             self._next_list_update = now_ms + LIST_UPDATE_INTERVAL_MS
 
     def _update_lists(self, now_ms: int) -> None:
-        available = sorted(self._rx_count)
+        available = sorted(self._heard)
         count = len(available)
         used = [False] * count
         picked: list[int] = []
@@ -168,8 +170,8 @@ class AnchorRadio:
         for anchor_id in picked:
             if anchor_id not in self._contexts:
                 self._contexts[anchor_id] = RemoteContext(anchor_id)
-        self._remote_tx_ids = picked[:REMOTE_TX_MAX_COUNT]
-        self._rx_count.clear()
+        self._remote_tx = [self._contexts[anchor_id] for anchor_id in picked[:REMOTE_TX_MAX_COUNT]]
+        self._heard.clear()
         self.average_tx_delay_ms = int(1000.0 / tx_frequency_hz(count))
         accepted = (now_ms - DISTANCE_VALIDITY_MS) % _UINT32
         for ctx in self._contexts.values():
@@ -185,8 +187,7 @@ class AnchorRadio:
         ``remotes`` are the packet's remote entries; the anchor reads the one about itself, if any.
         """
         now_ms = math.floor((t_s - self.boot_s) * 1000.0 + 1e-9)
-        rx_count = self._rx_count
-        rx_count[sender_id] = rx_count.get(sender_id, 0) + 1
+        self._heard.add(sender_id)
         ctx = self._contexts.get(sender_id)
         if ctx is not None:
             mask = MASK32
@@ -240,12 +241,10 @@ class AnchorRadio:
                         frame)
 
     def _remote_entries(self) -> tuple[Remote, ...]:
-        contexts = self._contexts
         entries: list[Remote] = []
-        for anchor_id in self._remote_tx_ids:
-            ctx = contexts[anchor_id]
+        for ctx in self._remote_tx:
             if ctx.good:
-                entries.append((anchor_id, ctx.seq, ctx.rx_time, ctx.distance or None))
+                entries.append((ctx.anchor_id, ctx.seq, ctx.rx_time, ctx.distance or None))
         return tuple(entries)
 
     # -- inspection ----------------------------------------------------------------------------
