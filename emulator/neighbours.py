@@ -93,6 +93,18 @@ class AgentEvent:
             raise ValueError(f"velocity: must be 3 finite numbers, got {self.velocity}")
 
 
+class _Body:
+    """One agent's true position and velocity at the end of the last step and its estimate error
+    (native floats when compiled: a step updates them without boxing a float)."""
+
+    __slots__ = ("ex", "ey", "ez", "px", "py", "pz", "vx", "vy", "vz")
+
+    def __init__(self, position: Sequence[float], error: Sequence[float]) -> None:
+        self.px, self.py, self.pz = position[0], position[1], position[2]
+        self.vx = self.vy = self.vz = 0.0
+        self.ex, self.ey, self.ez = error[0], error[1], error[2]
+
+
 class _Heard:
     """A P2P position an emulated agent received, waiting for the step it counts from (a native
     object: the compiled module passes it on from step to step without re-boxing its fields)."""
@@ -111,8 +123,8 @@ class _Heard:
 class Swarm:
     """The emulated agents of one run; ``dut_index`` is the agent the DUT replaces (None = none).
 
-    The state is kept in flat lists of floats (agent i's x, y, z at 3i, 3i + 1, 3i + 2), stepped
-    agent by agent: for five agents that is far cheaper than a dozen numpy calls per 5 ms step.
+    The state is kept per agent in plain floats, stepped agent by agent: for five agents that is
+    far cheaper than a dozen numpy calls per 5 ms step.
     """
 
     def __init__(self, formation: Formation, starts: npt.ArrayLike, dut_index: int | None,
@@ -130,12 +142,10 @@ class Swarm:
         """Receptions dropped because a coordinate was not finite (a lying or broken sender)."""
         self._n, self._d, self._rng = n, d, rng
         self._dut = -1 if dut_index is None else dut_index
-        self._p: list[float] = start.ravel().tolist()
-        """True positions at the end of the last step."""
-        self._v = [0.0] * (3 * n)
-        """True velocities at the end of the last step."""
-        self._e: list[float] = (rng.standard_normal((n, 3)) * params.estimate_noise_m).ravel().tolist()
-        """Estimate errors: what each agent flies on and broadcasts is position + error."""
+        errors = (rng.standard_normal((n, 3)) * params.estimate_noise_m).tolist()
+        self._bodies = [_Body(at, error) for at, error in zip(start.tolist(), errors, strict=True)]
+        """True positions and velocities at the end of the last step, and the estimate errors: what each
+        agent flies on and broadcasts is position + error."""
         self._heard = [0.0] * (n * n * d)
         """What agent i last heard of agent j (law axes), at (i n + j) d."""
         self._heard_t = [[_NEVER] * n for _ in range(n)]
@@ -213,7 +223,8 @@ class Swarm:
         point = [float(v) for v in position] if len(position) == 3 else []
         if len(point) != 3 or not all(math.isfinite(v) for v in point):
             raise ValueError(f"position: must be 3 finite numbers, got {position}")
-        self._p[3 * self._dut:3 * self._dut + 3] = point
+        body = self._bodies[self._dut]
+        body.px, body.py, body.pz = point[0], point[1], point[2]
 
     def positions(self) -> FloatArray:
         """N x 3 true positions at the latest ``step_to`` time."""
@@ -223,8 +234,8 @@ class Swarm:
         """The true position of agent ``index`` at the latest ``step_to`` time."""
         if not 0 <= index < self._n:
             raise ValueError(f"index: {index} is not an agent index (N = {self._n})")
-        p, v, h, k = self._p, self._v, self._t_now - self._t, 3 * index
-        return (p[k] + v[k] * h, p[k + 1] + v[k + 1] * h, p[k + 2] + v[k + 2] * h)
+        b, h = self._bodies[index], self._t_now - self._t
+        return (b.px + b.vx * h, b.py + b.vy * h, b.pz + b.vz * h)
 
     def broadcast(self, index: int, t_s: float) -> tuple[float, float, float] | None:
         """The position emulated agent ``index`` sends in its P2P frame at ``t_s``: its estimate
@@ -234,9 +245,8 @@ class Swarm:
         times, silent = self._silence[index]
         if times and (k := bisect_right(times, t_s + _EPS)) and silent[k - 1]:
             return None
-        p, v, e, h, k = self._p, self._v, self._e, t_s - self._t, 3 * index
-        return (p[k] + v[k] * h + e[k], p[k + 1] + v[k + 1] * h + e[k + 1],
-                p[k + 2] + v[k + 2] * h + e[k + 2])
+        b, h = self._bodies[index], t_s - self._t
+        return (b.px + b.vx * h + b.ex, b.py + b.vy * h + b.ey, b.pz + b.vz * h + b.ez)
 
     def _advance(self, h: float) -> None:
         """One step of ``h`` seconds: every agent's command from its estimate, then the exact update."""
@@ -244,27 +254,37 @@ class Swarm:
             self._deliver()
         full_step = abs(h - self.params.dt_s) <= _EPS
         lag, decay, memory, kick = self._step if full_step else self._coefficients(h)
-        p, v, e = self._p, self._v, self._e
-        estimate = [p[j] + e[j] for j in range(3 * self._n)]
+        bodies = self._bodies
+        estimate = [0.0, 0.0, 0.0]
         command = [0.0, 0.0, 0.0]
         for i in range(self._n):
+            # Agent i's estimate is read before its own update, the same as if all were read first:
+            # the commands depend on no other agent's state of this step.
+            b = bodies[i]
+            estimate[0], estimate[1], estimate[2] = b.px + b.ex, b.py + b.ey, b.pz + b.ez
             self._command(i, estimate, command)
-            for k in range(3 * i, 3 * i + 3):
-                c = command[k - 3 * i]
-                velocity = v[k]
-                p[k] = p[k] + lag * velocity + (h - lag) * c
-                v[k] = decay * velocity + (1.0 - decay) * c
+            cx, cy, cz = command[0], command[1], command[2]
+            b.px = b.px + lag * b.vx + (h - lag) * cx
+            b.vx = decay * b.vx + (1.0 - decay) * cx
+            b.py = b.py + lag * b.vy + (h - lag) * cy
+            b.vy = decay * b.vy + (1.0 - decay) * cy
+            b.pz = b.pz + lag * b.vz + (h - lag) * cz
+            b.vz = decay * b.vz + (1.0 - decay) * cz
         if kick > 0.0:
             if full_step:
                 noise, at = self._full_step_noise()
             else:
                 noise, at = (kick * self._rng.standard_normal(3 * self._n)).tolist(), 0
-            for j in range(3 * self._n):
-                e[j] = e[j] * memory + noise[at + j]
+            for b in bodies:
+                b.ex = b.ex * memory + noise[at]
+                b.ey = b.ey * memory + noise[at + 1]
+                b.ez = b.ez * memory + noise[at + 2]
+                at += 3
 
     def _command(self, i: int, estimate: list[float], out: list[float]) -> None:
-        """Agent ``i``'s velocity command into ``out``: the position loop to its goal (leaders, the
-        altitude hold, take-off), overridden by the stress law or a drift; zero for the DUT."""
+        """Agent ``i``'s velocity command into ``out`` from its ``estimate`` (x, y, z): the position
+        loop to its goal (leaders, the altitude hold, take-off), overridden by the stress law or a
+        drift; zero for the DUT."""
         base = 3 * i
         if i == self._dut:
             out[0] = out[1] = out[2] = 0.0
@@ -275,7 +295,7 @@ class Swarm:
         p = self.params
         kp, vmax, goal = p.leader_kp, p.leader_vmax, self._goal
         for a in range(3):
-            c = kp * (goal[base + a] - estimate[base + a])
+            c = kp * (goal[base + a] - estimate[a])
             out[a] = -vmax if c < -vmax else vmax if c > vmax else c
         if self._law[i]:
             self._law_velocity(i, estimate, out)
@@ -288,7 +308,7 @@ class Swarm:
         stress, heard = self._known_stress, self._heard
         gain, limit = self.formation.gain, self.formation.speed_limit
         for a in range(d):
-            own = estimate[3 * i + a]
+            own = estimate[a]
             total = 0.0
             for j in range(n):
                 total += stress[row + j] * (own - heard[(row + j) * d + a])
