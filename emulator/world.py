@@ -41,7 +41,6 @@ that an edit is never shadowed by old compiled code.
 
 from __future__ import annotations
 
-import heapq
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -82,9 +81,7 @@ MAX_RANGE_M: Final = 100.0
 LOSS_CAUSES: Final = tuple(sorted(LOSS_PRIORITY, key=LOSS_PRIORITY.__getitem__))
 _THESIS_DELAY_MS: Final = 10
 # Module attributes the event loop uses for every event, bound once: compiled, a Final name is a
-# static of the module, where ``heapq.heappush`` would be an attribute lookup at every call.
-_HEAPPUSH: Final = heapq.heappush
-_HEAPPOP: Final = heapq.heappop
+# static of the module, where ``math.dist`` would be an attribute lookup at every call.
 _DIST: Final = math.dist
 _INF: Final = math.inf
 
@@ -264,10 +261,13 @@ class World:
         self._air = AirSpace(self._max_prop, self.params.collisions)
         self._prop_s: Callable[[str, str], float] = self._prop
         """The bound method, made once (the air space asks for it with every frame)."""
-        self._order = 0
-        """Tie-break of the event heaps: events at the same time run in the order they were made."""
-        self._setups: list[tuple[float, int, _Device]] = []
-        self._settles: list[tuple[float, int, _OnAir]] = []
+        # The pending events of each kind, sorted by time and, at the same time, in the order they were
+        # made (a new event goes after those at its time, _place): the times apart from the events, so
+        # that finding the place compares floats only (a dozen events of each kind are pending at a time).
+        self._setup_times: list[float] = []
+        self._setup_devices: list[_Device] = []
+        self._settle_times: list[float] = []
+        self._settle_frames: list[_OnAir] = []
         self._pending_out: list[Reception] = []
         self._returned_until = 0.0
         self._device: dict[str, _Device] = {}
@@ -427,24 +427,27 @@ class World:
 
     # -- event loop --------------------------------------------------------------------------------
     def _push_setup(self, t_s: float, device: _Device) -> None:
-        self._order += 1
-        _HEAPPUSH(self._setups, (t_s, self._order, device))
+        at = _place(self._setup_times, t_s)
+        self._setup_times.insert(at, t_s)
+        self._setup_devices.insert(at, device)
 
     def _run(self, horizon: float) -> None:
-        setups, settles = self._setups, self._settles
+        setup_times, settle_times = self._setup_times, self._settle_times
         while True:
-            next_setup = setups[0][0] if setups else _INF
-            next_settle = settles[0][0] if settles else _INF
+            next_setup = setup_times[0] if setup_times else _INF
+            next_settle = settle_times[0] if settle_times else _INF
             if next_settle <= next_setup:
                 if next_settle > horizon:
                     return
                 self._loop_time = next_settle
-                self._settle(_HEAPPOP(settles)[2], next_settle)
+                del settle_times[0]
+                self._settle(self._settle_frames.pop(0), next_settle)
             else:
                 if next_setup > horizon:
                     return
                 self._loop_time = next_setup
-                device = _HEAPPOP(setups)[2]
+                del setup_times[0]
+                device = self._setup_devices.pop(0)
                 self._air.release(next_setup)
                 radio = device.radio
                 if radio is not None:
@@ -508,8 +511,10 @@ class World:
         sender.sent += 1
         on_air = _OnAir(air, frame, listeners, arrivals)
         on_air.sender_index = sender.agent
-        self._order += 1
-        _HEAPPUSH(self._settles, (end_s + self._max_prop, self._order, on_air))
+        settle_s = end_s + self._max_prop
+        at = _place(self._settle_times, settle_s)
+        self._settle_times.insert(at, settle_s)
+        self._settle_frames.insert(at, on_air)
         return on_air
 
     def _listeners(self, sender: str, kind: int) -> tuple[list[_Listener], tuple[str, ...]]:
@@ -598,6 +603,15 @@ class World:
             agent.pending = True
             agent.next_tx_tick = now_ms + int(agent.delays.next())
             self._push_setup(t_s, device)
+
+
+def _place(times: list[float], t_s: float) -> int:
+    """Where ``t_s`` goes in the sorted ``times``: after every time <= t_s (``bisect_right``), searched
+    from the end, where a new event almost always goes."""
+    at = len(times)
+    while at > 0 and times[at - 1] > t_s:
+        at -= 1
+    return at
 
 
 def _uniform_draws(rng: np.random.Generator, half_width: float) -> Draws:
