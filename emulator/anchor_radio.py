@@ -37,7 +37,9 @@ import numpy as np
 from emulator.channel import Draws
 from emulator.clock import Dw1000Clock
 from emulator.clock_correction import ANCHOR_WEIGHTS, ClockCorrection
-from emulator.codecs.tdoa3 import Remote, RemoteEntry, Tdoa3Packet, pack_frame
+from emulator.codecs.lpp import pack_position
+from emulator.codecs.mac import anchor_header_bytes
+from emulator.codecs.tdoa3 import Remote, RemoteEntry, Tdoa3Packet, pack_payload
 from emulator.constants import ANTENNA_DELAY_TICKS, DW_TICK_HZ, MASK32
 
 SYSTEM_TX_FREQ_HZ: Final = 400.0
@@ -115,6 +117,10 @@ class AnchorRadio:
         self.position = position
         self.clock = clock
         self.boot_s = boot_s
+        # A frame is the MAC header, the payload and the position LPP (``tdoa3.pack_frame``): the
+        # first and the last are the same in every packet of this anchor, so they are packed once.
+        self._header = anchor_header_bytes(anchor_id)
+        self._position_lpp = pack_position(position, "tdoa3.position")
         self._delays = Draws(lambda n: schedule_rng.integers(0, DELAY_RANDOM_INTERVAL_MS, n))
         self._lists_rng = lists_rng
         self.seq = 0
@@ -123,9 +129,11 @@ class AnchorRadio:
         self.average_tx_delay_ms = int(1000.0 / ANCHOR_MIN_TX_FREQ_HZ)
         self._next_tx_tick = 0
         self._next_list_update = 0
-        self._rx_count: dict[int, int] = {}
+        self._heard: set[int] = set()
+        """The ids heard since the last list update (the firmware counts them; only the ids matter)."""
         self._contexts: dict[int, RemoteContext] = {}
-        self._remote_tx_ids: list[int] = []
+        self._remote_tx: list[RemoteContext] = []
+        """The contexts of the remotes a packet reports, in order (the first 8 picked)."""
         self.next_setup_s = self._tick_time(1)
         """True time of the next TX setup: the first tick with ``nextTxTick < now``."""
 
@@ -143,7 +151,7 @@ class AnchorRadio:
             self._next_list_update = now_ms + LIST_UPDATE_INTERVAL_MS
 
     def _update_lists(self, now_ms: int) -> None:
-        available = sorted(self._rx_count)
+        available = sorted(self._heard)
         count = len(available)
         used = [False] * count
         picked: list[int] = []
@@ -162,8 +170,8 @@ class AnchorRadio:
         for anchor_id in picked:
             if anchor_id not in self._contexts:
                 self._contexts[anchor_id] = RemoteContext(anchor_id)
-        self._remote_tx_ids = picked[:REMOTE_TX_MAX_COUNT]
-        self._rx_count.clear()
+        self._remote_tx = [self._contexts[anchor_id] for anchor_id in picked[:REMOTE_TX_MAX_COUNT]]
+        self._heard.clear()
         self.average_tx_delay_ms = int(1000.0 / tx_frequency_hz(count))
         accepted = (now_ms - DISTANCE_VALIDITY_MS) % _UINT32
         for ctx in self._contexts.values():
@@ -179,8 +187,7 @@ class AnchorRadio:
         ``remotes`` are the packet's remote entries; the anchor reads the one about itself, if any.
         """
         now_ms = math.floor((t_s - self.boot_s) * 1000.0 + 1e-9)
-        rx_count = self._rx_count
-        rx_count[sender_id] = rx_count.get(sender_id, 0) + 1
+        self._heard.add(sender_id)
         ctx = self._contexts.get(sender_id)
         if ctx is not None:
             mask = MASK32
@@ -229,17 +236,15 @@ class AnchorRadio:
         tx_time = self.tx_time = tx_ticks & MASK32
         seq = self.seq = (self.seq + 1) & 0x7F
         remotes = self._remote_entries()
-        frame = pack_frame(self.anchor_id, seq, tx_time, remotes, self.position)
+        frame = self._header + pack_payload(seq, tx_time, remotes, None) + self._position_lpp
         return AnchorTx(setup_s, tx_ticks, self.clock.time_of(tx_ticks), seq, tx_time, remotes, self.position,
                         frame)
 
     def _remote_entries(self) -> tuple[Remote, ...]:
-        contexts = self._contexts
         entries: list[Remote] = []
-        for anchor_id in self._remote_tx_ids:
-            ctx = contexts[anchor_id]
+        for ctx in self._remote_tx:
             if ctx.good:
-                entries.append((anchor_id, ctx.seq, ctx.rx_time, ctx.distance or None))
+                entries.append((ctx.anchor_id, ctx.seq, ctx.rx_time, ctx.distance or None))
         return tuple(entries)
 
     # -- inspection ----------------------------------------------------------------------------
