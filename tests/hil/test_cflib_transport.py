@@ -60,12 +60,12 @@ def test_on_a_udp_link_the_datagrams_are_those_cflibs_driver_sends(
     assert cf.sent == []
 
 
-def test_a_datagram_that_cannot_be_sent_goes_through_cflib(udp: tuple[socket.socket, UdpDriver]) -> None:
-    _, driver = udp
-    cf = FakeCrazyflie(driver)
-    link = AppLink(cf)
-    driver.socket.close()  # sending on it fails now: cflib is handed the packets (and reports the error)
-    link.send_packets(PACKETS)
+def test_a_datagram_that_cannot_be_sent_goes_through_cflib() -> None:
+    driver = UdpDriver()
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as unconnected:
+        driver.socket = unconnected  # send() fails on it (no destination): cflib is handed the packets
+        cf = FakeCrazyflie(driver)
+        AppLink(cf).send_packets(PACKETS)
     assert [(pk.header, bytes(pk.data)) for pk in cf.sent] == [(0xDE, p) for p in PACKETS]
 
 
