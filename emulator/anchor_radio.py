@@ -39,7 +39,8 @@ from emulator.clock import Dw1000Clock
 from emulator.clock_correction import ANCHOR_WEIGHTS, ClockCorrection
 from emulator.codecs.lpp import pack_position
 from emulator.codecs.mac import anchor_header_bytes
-from emulator.codecs.tdoa3 import Remote, RemoteEntry, Tdoa3Packet, pack_payload
+from emulator.codecs.pack import Remote, pack_tdoa3_payload
+from emulator.codecs.tdoa3 import RemoteEntry, Tdoa3Packet
 from emulator.constants import ANTENNA_DELAY_TICKS, DW_TICK_HZ, MASK32
 
 SYSTEM_TX_FREQ_HZ: Final = 400.0
@@ -236,7 +237,7 @@ class AnchorRadio:
         tx_time = self.tx_time = tx_ticks & MASK32
         seq = self.seq = (self.seq + 1) & 0x7F
         remotes = self._remote_entries()
-        frame = self._header + pack_payload(seq, tx_time, remotes, None) + self._position_lpp
+        frame = self._header + pack_tdoa3_payload(seq, tx_time, remotes, None) + self._position_lpp
         return AnchorTx(setup_s, tx_ticks, self.clock.time_of(tx_ticks), seq, tx_time, remotes, self.position,
                         frame)
 

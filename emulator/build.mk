@@ -4,8 +4,9 @@
 # imports instead of the .py files. Without them (a fresh clone, `make emulator-native-clean`)
 # the pure-Python modules run, byte for byte the same (tests/emulator/test_native.py checks it).
 #
-#   make emulator-native         build emulator/*.cpython-*.so (and the group's shared library
-#                                emulator/native__mypyc.*.so) when any emulator source changed
+#   make emulator-native         build emulator/*.cpython-*.so and emulator/codecs/pack.cpython-*.so
+#                                (and the group's shared library emulator/native__mypyc.*.so) when
+#                                any emulator source changed
 #   make emulator-native-clean   remove them: back to pure Python
 #
 # EMULATOR_NATIVE is what the top-level targets depend on (setup/test/bench); set it empty to
@@ -14,10 +15,12 @@
 # -ffp-contract=off keeps the compiled floating point identical to CPython's on every
 # architecture (no fused multiply-add where the source has a multiply and an add).
 
-# The codecs stay interpreted: compiled, their dataclasses would reject the ill-typed packets the
-# encoders' checks are tested with (a TypeError at construction instead of the encoder's ValueError).
+# The codecs stay interpreted but for their packing functions (emulator/codecs/pack.py): compiled,
+# their dataclasses would reject the ill-typed packets the encoders' checks are tested with (a
+# TypeError at construction instead of the encoder's ValueError); pack.py takes its values as
+# ``object`` and checks them itself, so it raises the same ValueError compiled or not.
 EMULATOR_NATIVE_MODULES := emulator/world.py emulator/channel.py emulator/anchor_radio.py emulator/clock.py \
-                           emulator/neighbours.py emulator/clock_correction.py
+                           emulator/neighbours.py emulator/clock_correction.py emulator/codecs/pack.py
 EMULATOR_NATIVE_FILES   := $(EMULATOR_NATIVE_MODULES:.py=.cpython-*.so) emulator/native__mypyc.*.so
 EMULATOR_NATIVE_STAMP   := $(BUILD)/mypyc/.stamp
 EMULATOR_NATIVE         ?= $(EMULATOR_NATIVE_STAMP)

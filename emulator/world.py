@@ -66,8 +66,8 @@ from emulator.channel import (
 from emulator.clock import ClockState, Dw1000Clock, round_half_even
 from emulator.codecs import decode_frame
 from emulator.codecs.p2p import P2pFrame
-from emulator.codecs.p2p import pack_frame as pack_p2p
-from emulator.codecs.tdoa3 import Remote, Tdoa3Packet
+from emulator.codecs.pack import Remote, pack_p2p_frame
+from emulator.codecs.tdoa3 import Tdoa3Packet
 from emulator.constants import ANTENNA_DELAY_TICKS, MASK40, SPEED_OF_LIGHT
 from emulator.neighbours import Swarm
 from emulator.scenario import Scenario
@@ -474,7 +474,7 @@ class World:
             if thesis is not None:
                 thesis.pending = False
             return
-        frame = pack_p2p(self._radio_ids[index], position)
+        frame = pack_p2p_frame(self._radio_ids[index], position)
         self._put_on_air(device, t_s, tx_s, frame, _P2P).position = position
 
     def _refresh_agents(self, t_s: float, force: bool = True) -> None:

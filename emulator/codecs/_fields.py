@@ -41,7 +41,7 @@ def check_end(data: bytes, offset: int, field: str) -> None:
         raise DecodeError(field, f"{extra} unexpected trailing byte(s) after offset {offset}")
 
 
-def check_uint(value: int, bits: int, field: str) -> None:
+def check_uint(value: object, bits: int, field: str) -> None:
     """Encoder check: ``value`` is an int in [0, 2**bits)."""
     if isinstance(value, bool) or not isinstance(value, int):
         raise ValueError(f"{field}: must be an int, got {type(value).__name__}")
@@ -49,7 +49,7 @@ def check_uint(value: int, bits: int, field: str) -> None:
         raise ValueError(f"{field}: {value} does not fit in {bits} unsigned bits (0..{(1 << bits) - 1})")
 
 
-def check_position(position: Sequence[float], field: str) -> None:
+def check_position(position: Sequence[object], field: str) -> None:
     """Encoder check: three numbers that a float32 can hold (NaN and infinities are allowed)."""
     if len(position) != 3:
         raise ValueError(f"{field}: must have 3 components (x, y, z), got {len(position)}")

@@ -34,6 +34,7 @@ TDoA2/TDoA3 anchors append an anchor-position LPP (14 bytes) to their packets; s
 from __future__ import annotations
 
 import struct
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from emulator.codecs._fields import check_end, check_frame_length, check_position, check_uint, need
@@ -116,7 +117,7 @@ class LppFrame:
     packet: LppPacket
 
 
-def pack_position(position: tuple[float, float, float], field: str) -> bytes:
+def pack_position(position: Sequence[float], field: str) -> bytes:
     """The 14-byte appended position LPP ``F0 01 x y z``."""
     try:
         return _POSITION.pack(LPP_HEADER_SHORT, LPP_TYPE_ANCHOR_POSITION, *position)

@@ -28,17 +28,15 @@ produces, compare ``encode_frame(decode_frame(data)) == data``.
 from __future__ import annotations
 
 import struct
-from collections.abc import Sequence
 from dataclasses import dataclass
 
-from emulator.codecs._fields import check_position, check_uint
 from emulator.codecs.mac import MAC_HEADER_LEN
+from emulator.codecs.pack import SHORT_P2P
+from emulator.codecs.pack import pack_p2p_frame as pack_frame
 from emulator.errors import DecodeError
 
-SHORT_P2P = 0xF1
 FRAME_LEN = 35
 
-_FRAME = struct.Struct("<13xBB6xBBfff")
 _XYZ = struct.Struct("<fff")
 _SOURCE_OFFSET = 13
 _XYZ_OFFSET = MAC_HEADER_LEN + 2
@@ -57,16 +55,6 @@ def encode_frame(frame: P2pFrame) -> bytes:
     return pack_frame(frame.sender_id, frame.position)
 
 
-def pack_frame(sender_id: int, position: Sequence[float]) -> bytes:
-    """:func:`encode_frame` from plain values (the emulated agents' hot path; the one implementation)."""
-    try:
-        return _FRAME.pack(sender_id, 0xCF, SHORT_P2P, SHORT_P2P, *position)
-    except (struct.error, OverflowError, TypeError):
-        check_uint(sender_id, 8, "p2p.sender_id")
-        check_position(position, "p2p.position")
-        raise
-
-
 def decode_frame(data: bytes) -> P2pFrame:
     """Decode a P2P frame as the fork's receiver reads it (see the module docstring)."""
     if len(data) != FRAME_LEN:
@@ -75,3 +63,6 @@ def decode_frame(data: bytes) -> P2pFrame:
         raise DecodeError("p2p.type", f"payload[0] is 0x{data[MAC_HEADER_LEN]:02X}, expected 0xF1")
     x, y, z = _XYZ.unpack_from(data, _XYZ_OFFSET)
     return P2pFrame(data[_SOURCE_OFFSET], (x, y, z))
+
+
+__all__ = ["FRAME_LEN", "SHORT_P2P", "P2pFrame", "decode_frame", "encode_frame", "pack_frame"]

@@ -30,19 +30,14 @@ import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from emulator.codecs._fields import check_position, check_uint, need
-from emulator.codecs.lpp import decode_appended_position, pack_position
+from emulator.codecs._fields import need
+from emulator.codecs.lpp import decode_appended_position
 from emulator.codecs.mac import anchor_header_bytes
+from emulator.codecs.pack import HAS_DISTANCE, PACKET_TYPE_TDOA3, REMOTE_MAX_COUNT, Remote, pack_tdoa3_payload
 from emulator.errors import DecodeError
-
-PACKET_TYPE_TDOA3 = 0x30
-REMOTE_MAX_COUNT = 8
-"""``REMOTE_TX_MAX_COUNT`` of the anchor firmware; the hybrid-mode CF sends at most 8 as well."""
-HAS_DISTANCE = 0x80
 
 _HEADER = struct.Struct("<BBIB")
 _SHORT = struct.Struct("<BBI")
-_FULL = struct.Struct("<BBIH")
 _TOF = struct.Struct("<H")
 
 
@@ -71,14 +66,10 @@ class Tdoa3Packet:
     position: tuple[float, float, float] | None = None
 
 
-Remote = tuple[int, int, int, int | None]
-"""A remote entry as plain values, ``(anchor_id, seq, rx_time, tof or None)``: what the encoder packs."""
-
-
 def encode_payload(packet: Tdoa3Packet) -> bytes:
     """The MAC payload; ``ValueError`` naming the field for out-of-range values."""
     remotes = [(e.anchor_id, e.seq, e.rx_time, e.tof) for e in packet.remotes]
-    return pack_payload(packet.seq, packet.tx_time, remotes, packet.position)
+    return pack_tdoa3_payload(packet.seq, packet.tx_time, remotes, packet.position)
 
 
 def encode_frame(anchor_id: int, packet: Tdoa3Packet) -> bytes:
@@ -86,32 +77,10 @@ def encode_frame(anchor_id: int, packet: Tdoa3Packet) -> bytes:
     return anchor_header_bytes(anchor_id) + encode_payload(packet)
 
 
-def pack_payload(seq: int, tx_time: int, remotes: Sequence[Remote],
-                 position: tuple[float, float, float] | None) -> bytes:
-    """:func:`encode_payload` from plain values (the anchors' hot path; the one implementation)."""
-    try:
-        if seq & ~0x7F or len(remotes) > REMOTE_MAX_COUNT:
-            raise ValueError
-        parts = [_HEADER.pack(PACKET_TYPE_TDOA3, seq, tx_time, len(remotes))]
-        for anchor_id, entry_seq, rx_time, tof in remotes:
-            if entry_seq & ~0x7F:
-                raise ValueError
-            if tof is None:
-                parts.append(_SHORT.pack(anchor_id, entry_seq, rx_time))
-            else:
-                parts.append(_FULL.pack(anchor_id, entry_seq | HAS_DISTANCE, rx_time, tof))
-        if position is not None:
-            parts.append(pack_position(position, "tdoa3.position"))
-    except (ValueError, struct.error, OverflowError, TypeError):
-        _check_values(seq, tx_time, remotes, position)
-        raise
-    return b"".join(parts)
-
-
 def pack_frame(anchor_id: int, seq: int, tx_time: int, remotes: Sequence[Remote],
                position: tuple[float, float, float] | None) -> bytes:
     """:func:`encode_frame` from plain values."""
-    return anchor_header_bytes(anchor_id) + pack_payload(seq, tx_time, remotes, position)
+    return anchor_header_bytes(anchor_id) + pack_tdoa3_payload(seq, tx_time, remotes, position)
 
 
 def decode_payload(payload: bytes) -> Tdoa3Packet:
@@ -139,18 +108,5 @@ def decode_payload(payload: bytes) -> Tdoa3Packet:
     return Tdoa3Packet(seq & 0x7F, tx_time, tuple(remotes), position)
 
 
-def _check_values(seq: int, tx_time: int, remotes: Sequence[Remote],
-                  position: tuple[float, float, float] | None) -> None:
-    """Slow path of the encoder: find the offending field and raise ``ValueError`` naming it."""
-    check_uint(seq, 7, "tdoa3.seq")
-    check_uint(tx_time, 32, "tdoa3.tx_time")
-    if len(remotes) > REMOTE_MAX_COUNT:
-        raise ValueError(f"tdoa3.remotes: {len(remotes)} entries, anchors send at most {REMOTE_MAX_COUNT}")
-    for i, (anchor_id, entry_seq, rx_time, tof) in enumerate(remotes):
-        check_uint(anchor_id, 8, f"tdoa3.remotes[{i}].anchor_id")
-        check_uint(entry_seq, 7, f"tdoa3.remotes[{i}].seq")
-        check_uint(rx_time, 32, f"tdoa3.remotes[{i}].rx_time")
-        if tof is not None:
-            check_uint(tof, 16, f"tdoa3.remotes[{i}].tof")
-    if position is not None:
-        check_position(position, "tdoa3.position")
+__all__ = ["HAS_DISTANCE", "PACKET_TYPE_TDOA3", "REMOTE_MAX_COUNT", "Remote", "RemoteEntry", "Tdoa3Packet",
+           "decode_payload", "encode_frame", "encode_payload", "pack_frame"]
