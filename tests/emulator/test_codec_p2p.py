@@ -73,6 +73,7 @@ def test_decode_errors_name_the_field(data: bytes, field: str) -> None:
         (P2pFrame(-1, (0.0, 0.0, 0.0)), "p2p.sender_id"),
         (P2pFrame(1, (0.0, 0.0, 1e40)), r"p2p.position\[2\]"),
         (P2pFrame(1, (0.0, 0.0)), "p2p.position"),  # type: ignore[arg-type]
+        (P2pFrame(1.5, (0.0, 0.0, 0.0)), "p2p.sender_id"),  # type: ignore[arg-type]
     ],
 )
 def test_encode_errors_name_the_field(frame: P2pFrame, field: str) -> None:

@@ -138,6 +138,11 @@ def _remote(**changes: object) -> Tdoa3Packet:
         (_remote(tof=0x10000), r"tdoa3.remotes\[1\].tof"),
         (Tdoa3Packet(0, 0, (), (0.0, 1e39, 0.0)), r"tdoa3.position\[1\]"),
         (Tdoa3Packet(0, 0, (), (0.0, 1.0)), "tdoa3.position"),  # type: ignore[arg-type]
+        # Ill-typed values name their field too, the packing compiled or not (emulator/codecs/pack.py).
+        (Tdoa3Packet(1.5, 0), "tdoa3.seq"),  # type: ignore[arg-type]
+        (Tdoa3Packet(0, "0"), "tdoa3.tx_time"),  # type: ignore[arg-type]
+        (_remote(rx_time=3.0), r"tdoa3.remotes\[1\].rx_time"),
+        (Tdoa3Packet(0, 0, (), (0.0, "1", 0.0)), r"tdoa3.position\[1\]"),  # type: ignore[arg-type]
     ],
 )
 def test_encode_errors_name_the_field(packet: Tdoa3Packet, field: str) -> None:
