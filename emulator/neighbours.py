@@ -210,7 +210,8 @@ class Swarm:
             raise ValueError(f"position: must be (x, y, z), got {position}")
         if not _finite(t_s):
             raise ValueError(f"t_s: reception time must be finite, got {t_s}")
-        x, y, z = position
+        # Indexed, not unpacked: unpacking a generic sequence goes through the iterator protocol.
+        x, y, z = position[0], position[1], position[2]
         if not (_finite(x) and _finite(y) and _finite(z)):
             self.rejected_receptions += 1
             return
