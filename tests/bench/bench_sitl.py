@@ -9,7 +9,8 @@ followed by ADVANCE and its ACK):
 
 - raw UDP: a plain socket sends each link-frame packet as one CRTP app-channel datagram;
 - cflib: :class:`hil.link.cflib_transport.AppLink` over cflib's ``udp://`` driver, the bench's own
-  injection path.
+  injection path (it sends each datagram on the driver's socket itself, and receives the DUT's
+  packets through cflib's receive and incoming-packet threads).
 
 Reported per path, from one run: frames the DUT acknowledged (the last ACK's cumulative count,
 checked against what was sent, with its CRC) per second of wall-clock time (host, encoding and
