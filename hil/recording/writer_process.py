@@ -268,8 +268,10 @@ def main(argv: list[str]) -> int:
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
     signal.signal(signal.SIGXFSZ, signal.SIG_IGN)  # a file-size limit becomes an error that is reported
     fd, final, wall0_ns, idle_flush = int(argv[0]), Path(argv[1]), int(argv[2]), argv[3] == "1"
+    status = os.fdopen(os.dup(sys.stdout.fileno()), "wb")
+    os.dup2(sys.stderr.fileno(), sys.stdout.fileno())  # a stray print cannot corrupt the status frames
     file = McapFile(final, os.fdopen(fd, "wb"))
-    return serve(FrameReader(sys.stdin.fileno()), sys.stdout.buffer, file, wall0_ns, idle_flush)
+    return serve(FrameReader(sys.stdin.fileno()), status, file, wall0_ns, idle_flush)
 
 
 if __name__ == "__main__":
