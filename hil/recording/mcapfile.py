@@ -5,7 +5,8 @@
 fsynced; while a process writes it, that process holds an exclusive ``flock`` on it
 (``claim_part``), so ``being_written`` tells a live recording from a crashed run's leftover.
 ``RecordCopier`` copies records of another MCAP into one (used by recover and trim). This module
-imports only mcap and the contract's schemas: the recorder's writer process starts with it.
+imports only mcap, the contract's schemas and emulator.constants (no numpy): the recorder's writer process
+starts with it.
 """
 
 from __future__ import annotations
