@@ -3,7 +3,7 @@
 
 #include <string.h>
 
-#include "le.h"
+#include "link_le.h"
 
 enum { LOG_CH_TOC = 0, LOG_CH_CONTROL = 1, LOG_CH_DATA = 2 };
 enum {
@@ -77,7 +77,7 @@ static uint8_t append_ops(sitl_log_t *l, sitl_log_block_t *b, const crtp_packet_
   for (unsigned i = 0; i < n; i++) {
     const uint8_t *s = &rx->data[2 + OP_SETTING_LEN * i];
     uint8_t fetch = s[0] & 0x0Fu;
-    uint16_t var = (uint16_t)sitl_le_get(&s[1], 2);
+    uint16_t var = (uint16_t)link_le_get(&s[1], 2);
     uint8_t size = sitl_log_type_size(fetch);
     if (size == 0) {
       return SITL_EINVAL;
@@ -122,7 +122,7 @@ static void emit_block(sitl_log_t *l, const sitl_log_block_t *b, uint64_t t_us, 
   crtp_init(&pk, CRTP_PORT_LOG, LOG_CH_DATA);
   uint32_t ts = (uint32_t)((t_us / 1000u) & 0xFFFFFFu);
   pk.data[0] = b->id;
-  sitl_le_put(&pk.data[1], ts, 3);
+  link_le_put(&pk.data[1], ts, 3);
   pk.size = 4;
   for (unsigned k = 0; k < b->nops; k++) {
     const sitl_log_op_t *op = &b->ops[k];
@@ -177,7 +177,7 @@ static void handle_control(sitl_log_t *l, const crtp_packet_t *rx, uint64_t now_
       ret = rx->size >= 3 ? start_block(l, id, 10u * rx->data[2], now_us, &single_shot) : SITL_EINVAL;
       break;
     case CTRL_START_V2:
-      ret = rx->size >= 4 ? start_block(l, id, (uint32_t)sitl_le_get(&rx->data[2], 2), now_us, &single_shot)
+      ret = rx->size >= 4 ? start_block(l, id, (uint32_t)link_le_get(&rx->data[2], 2), now_us, &single_shot)
                           : SITL_EINVAL;
       break;
     case CTRL_STOP:

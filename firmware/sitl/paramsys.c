@@ -3,7 +3,7 @@
 
 #include <string.h>
 
-#include "le.h"
+#include "link_le.h"
 #include "logsys.h"
 
 enum { CH_TOC = 0, CH_READ = 1, CH_WRITE = 2, CH_MISC = 3 };
@@ -54,7 +54,7 @@ static uint8_t size_of(const sitl_param_t *p, uint16_t id)
 
 static void put_id(uint8_t *d, uint16_t id)
 {
-  sitl_le_put(d, id, 2);
+  link_le_put(d, id, 2);
 }
 
 static void send_value_updated(const sitl_param_t *p, uint16_t id, const crtp_sink_t *out)
@@ -100,7 +100,7 @@ static void handle_read(const sitl_param_t *p, const crtp_packet_t *rx, const cr
   }
   crtp_packet_t pk;
   crtp_init(&pk, CRTP_PORT_PARAM, CH_READ);
-  uint16_t id = (uint16_t)sitl_le_get(rx->data, 2);
+  uint16_t id = (uint16_t)link_le_get(rx->data, 2);
   put_id(pk.data, id);
   if (id >= p->nvars) {
     pk.data[2] = SITL_ENOENT;
@@ -120,7 +120,7 @@ static void handle_write(sitl_param_t *p, const crtp_packet_t *rx, const crtp_si
   }
   crtp_packet_t pk;
   crtp_init(&pk, CRTP_PORT_PARAM, CH_WRITE);
-  uint16_t id = (uint16_t)sitl_le_get(rx->data, 2);
+  uint16_t id = (uint16_t)link_le_get(rx->data, 2);
   put_id(pk.data, id);
   if (id >= p->nvars || rx->size != 2u + size_of(p, id)) {
     pk.data[2] = id >= p->nvars ? SITL_ENOENT : SITL_EINVAL;
@@ -195,7 +195,7 @@ static void handle_misc(sitl_param_t *p, const crtp_packet_t *rx, const crtp_sin
   if (rx->size < 3 || cmd == MISC_VALUE_UPDATED || cmd > MISC_GET_DEFAULT_VALUE_V2) {
     return;
   }
-  uint16_t id = (uint16_t)sitl_le_get(&rx->data[1], 2);
+  uint16_t id = (uint16_t)link_le_get(&rx->data[1], 2);
   crtp_packet_t pk;
   crtp_init(&pk, CRTP_PORT_PARAM, CH_MISC);
   pk.data[0] = cmd;

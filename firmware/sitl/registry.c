@@ -4,8 +4,8 @@
 #include <math.h>
 #include <string.h>
 
-#include "crc32.h"
-#include "le.h"
+#include "link_crc32.h"
+#include "link_le.h"
 
 uint8_t sitl_log_type_size(uint8_t type)
 {
@@ -59,11 +59,11 @@ int sitl_toc_entry_check(const sitl_toc_entry_t *e)
 uint32_t sitl_toc_crc_add(uint32_t crc, const sitl_toc_entry_t *e)
 {
   static const uint8_t nul = 0;
-  crc = sitl_crc32(crc, &e->type, 1);
-  crc = sitl_crc32(crc, (const uint8_t *)e->group, strlen(e->group));
-  crc = sitl_crc32(crc, &nul, 1);
-  crc = sitl_crc32(crc, (const uint8_t *)e->name, strlen(e->name));
-  return sitl_crc32(crc, &nul, 1);
+  crc = link_crc32(crc, &e->type, 1);
+  crc = link_crc32(crc, (const uint8_t *)e->group, strlen(e->group));
+  crc = link_crc32(crc, &nul, 1);
+  crc = link_crc32(crc, (const uint8_t *)e->name, strlen(e->name));
+  return link_crc32(crc, &nul, 1);
 }
 
 enum { TOC_GET_ITEM_V2 = 2, TOC_GET_INFO_V2 = 3 };
@@ -77,22 +77,22 @@ bool sitl_toc_reply(const crtp_packet_t *rx, const void *rows, size_t stride, ui
   }
   reply->data[0] = rx->data[0];
   if (rx->data[0] == TOC_GET_INFO_V2) {
-    sitl_le_put(&reply->data[1], count, 2);
-    sitl_le_put(&reply->data[3], crc, 4);
+    link_le_put(&reply->data[1], count, 2);
+    link_le_put(&reply->data[3], crc, 4);
     if (extra_len > 0) {
       memcpy(&reply->data[7], extra, extra_len);
     }
     reply->size = (uint8_t)(7u + extra_len);
     return true;
   }
-  uint16_t id = rx->size >= 3 ? (uint16_t)sitl_le_get(&rx->data[1], 2) : 0xFFFFu;
+  uint16_t id = rx->size >= 3 ? (uint16_t)link_le_get(&rx->data[1], 2) : 0xFFFFu;
   if (id >= count) {
     reply->size = 1;
     return true;
   }
   const sitl_toc_entry_t *e = (const sitl_toc_entry_t *)(const void *)((const uint8_t *)rows + stride * id);
   size_t g = strlen(e->group), n = strlen(e->name);
-  sitl_le_put(&reply->data[1], id, 2);
+  link_le_put(&reply->data[1], id, 2);
   reply->data[3] = (uint8_t)(e->type & type_mask);
   memcpy(&reply->data[4], e->group, g + 1);
   memcpy(&reply->data[4 + g + 1], e->name, n + 1);

@@ -4,7 +4,7 @@
 #include <stddef.h>
 #include <string.h>
 
-#include "crc32.h"
+#include "link_crc32.h"
 #include "sitl_vars.h"
 
 enum { LINK_CH_ECHO = 0, LINK_CH_SOURCE = 1 };
@@ -182,7 +182,7 @@ static void handle_injection(sitl_t *s, const link_msg_t *m)
   }
   if (m->kind == LINK_MSG_UWB) {
     s->frames++;
-    s->frames_crc = sitl_crc32(s->frames_crc, m->data, m->len);
+    s->frames_crc = link_crc32(s->frames_crc, m->data, m->len);
   }
 }
 

@@ -1,13 +1,14 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # cf-sitl: the SITL Crazyflie (firmware/sitl/*.c) on UDP, its C unit tests (plain and under
-# ASan+UBSan), the link-frame/CRTP fuzz target, and a Cortex-M4F compile of its portable parts.
+# ASan+UBSan), the CRTP fuzz target, and a Cortex-M4F compile of its portable parts.
 #
 #   build/fw/sitl/cf-sitl             the server (FW_BUILD_TARGETS; the cflib tests build it too)
 #   build/fw/sitl/test_*, san/test_*  unit tests, run by `make test` (target sitl-test)
-#   build/fw/sitl/fuzz_link           libFuzzer: CRTP dispatcher + link-frame reassembler
+#   build/fw/sitl/fuzz_crtp           libFuzzer: CRTP dispatcher, link frames, log/param, drone
 #
 # firmware/sitl/uwb/uwb.mk is included after this file (sorted include order), so its source
-# list is taken here by wildcard; the core comes from firmware/core/core.mk (FC_CORE_*).
+# list is taken here by wildcard; the core comes from firmware/core/core.mk (FC_CORE_*), the
+# link frames from firmware/link/link.mk (FW_LINK_*; its own tests, fuzzer and ARM build are there).
 
 SITL_DIR    := firmware/sitl
 SITL_OUT    := $(FW_BUILD)/sitl
@@ -18,58 +19,52 @@ SITL_HDRS   := $(wildcard $(SITL_DIR)/*.h)
 SITL_UWB_DIR  := $(SITL_DIR)/uwb
 SITL_UWB_SRCS := $(wildcard $(SITL_UWB_DIR)/*.c)
 SITL_UWB_HDRS := $(wildcard $(SITL_UWB_DIR)/*.h)
-SITL_INC    := -I$(SITL_DIR) -I$(SITL_UWB_DIR) $(FC_CORE_INC)
+SITL_INC    := -I$(SITL_DIR) -I$(SITL_UWB_DIR) $(FW_LINK_INC) $(FC_CORE_INC)
 # The lockstep test builds its formation with the core's own test encoder.
 SITL_TEST_SUPPORT := $(FC_CORE_DIR)/tests/fc_test_tables.c
-SITL_TEST_INC := -I$(FC_CORE_DIR)/src -I$(FC_CORE_DIR)/tests
-SITL_DEPS   := $(SITL_LIB_SRCS) $(SITL_HDRS) $(SITL_UWB_SRCS) $(SITL_UWB_HDRS) $(FC_CORE_HDRS)
+SITL_TEST_INC := -I$(FC_CORE_DIR)/src -I$(FC_CORE_DIR)/tests $(FW_LINK_TEST_INC)
+SITL_SRCS   := $(SITL_LIB_SRCS) $(SITL_UWB_SRCS) $(FW_LINK_SRCS)
+SITL_DEPS   := $(SITL_SRCS) $(SITL_HDRS) $(SITL_UWB_HDRS) $(FW_LINK_HDRS) $(FC_CORE_HDRS)
 SITL_FUZZ_RUNS ?= 20000
 SITL_ARM_OBJS := $(patsubst $(SITL_DIR)/%.c,$(SITL_OUT)/arm/%.o,$(SITL_LIB_SRCS))
-# Fuzz seeds are generated from the bench's encoder (fuzz/make_seeds.py), not committed.
-SITL_SEEDS  := $(SITL_OUT)/fuzz-seeds
 
 FW_BUILD_TARGETS += $(SITL_OUT)/cf-sitl
 FW_TEST_TARGETS  += sitl-test
 FW_BENCH_TARGETS += $(SITL_OUT)/cf-sitl
 FW_LINT_TARGETS  += sitl-lint
-FW_FUZZ_TARGETS  += $(SITL_OUT)/fuzz_link
+FW_FUZZ_TARGETS  += $(SITL_OUT)/fuzz_crtp
 
 .PHONY: sitl-test sitl-lint
 
 sitl-test: $(addprefix $(SITL_OUT)/,$(SITL_TESTS)) $(addprefix $(SITL_OUT)/san/,$(SITL_TESTS)) \
-           $(SITL_OUT)/fuzz_link $(SITL_SEEDS)/.stamp $(SITL_OUT)/cf-sitl
+           $(SITL_OUT)/fuzz_crtp $(FW_LINK_SEEDS_STAMP) $(SITL_OUT)/cf-sitl
 	@set -e; for t in $(addprefix $(SITL_OUT)/,$(SITL_TESTS)) $(addprefix $(SITL_OUT)/san/,$(SITL_TESTS)); do $$t; done
 	@rm -rf $(SITL_OUT)/fuzz-corpus && mkdir -p $(SITL_OUT)/fuzz-corpus
-	@$(SITL_OUT)/fuzz_link -runs=$(SITL_FUZZ_RUNS) -seed=1 $(SITL_OUT)/fuzz-corpus $(SITL_SEEDS) \
+	@$(SITL_OUT)/fuzz_crtp -runs=$(SITL_FUZZ_RUNS) -seed=1 $(SITL_OUT)/fuzz-corpus $(FW_LINK_SEEDS) \
 	  > $(SITL_OUT)/fuzz.log 2>&1 || { cat $(SITL_OUT)/fuzz.log; exit 1; }
 	@echo "sitl fuzz: $(SITL_FUZZ_RUNS) runs, no crash"
-
-$(SITL_SEEDS)/.stamp: $(SITL_DIR)/fuzz/make_seeds.py hil/link/frames.py emulator/codecs/mac.py | $(VENV_STAMP)
-	@rm -rf $(@D)
-	@$(PY) $< $(@D)
-	@touch $@
 
 sitl-lint: $(SITL_OUT)/cf-sitl $(addprefix $(SITL_OUT)/,$(SITL_TESTS)) $(SITL_ARM_OBJS)
 
 $(SITL_OUT)/cf-sitl: $(SITL_DIR)/main.c $(SITL_DEPS) $(FC_CORE_HOST_LIB)
 	@mkdir -p $(@D)
-	$(HOST_CC) $(HOST_CFLAGS) $(SITL_INC) -o $@ $< $(SITL_LIB_SRCS) $(SITL_UWB_SRCS) $(FC_CORE_HOST_LIB) -lm
+	$(HOST_CC) $(HOST_CFLAGS) $(SITL_INC) -o $@ $< $(SITL_SRCS) $(FC_CORE_HOST_LIB) -lm
 
 $(addprefix $(SITL_OUT)/,$(SITL_TESTS)): $(SITL_OUT)/%: $(SITL_DIR)/%.c $(SITL_DEPS) $(SITL_TEST_SUPPORT) $(FC_CORE_HOST_LIB)
 	@mkdir -p $(@D)
-	$(HOST_CC) $(HOST_CFLAGS) $(SITL_INC) $(SITL_TEST_INC) -o $@ $< $(SITL_LIB_SRCS) $(SITL_UWB_SRCS) \
+	$(HOST_CC) $(HOST_CFLAGS) $(SITL_INC) $(SITL_TEST_INC) -o $@ $< $(SITL_SRCS) \
 	  $(SITL_TEST_SUPPORT) $(FC_CORE_HOST_LIB) -lm
 
 $(addprefix $(SITL_OUT)/san/,$(SITL_TESTS)): $(SITL_OUT)/san/%: $(SITL_DIR)/%.c $(SITL_DEPS) $(SITL_TEST_SUPPORT) $(FC_CORE_SAN_LIB)
 	@mkdir -p $(@D)
-	$(HOST_CC) $(SAN_CFLAGS) $(SITL_INC) $(SITL_TEST_INC) -o $@ $< $(SITL_LIB_SRCS) $(SITL_UWB_SRCS) \
+	$(HOST_CC) $(SAN_CFLAGS) $(SITL_INC) $(SITL_TEST_INC) -o $@ $< $(SITL_SRCS) \
 	  $(SITL_TEST_SUPPORT) $(FC_CORE_SAN_LIB) -lm
 
-$(SITL_OUT)/fuzz_link: $(SITL_DIR)/fuzz/fuzz_link.c $(SITL_DEPS) $(FC_CORE_FUZZ_LIB)
+$(SITL_OUT)/fuzz_crtp: $(SITL_DIR)/fuzz/fuzz_crtp.c $(SITL_DEPS) $(FC_CORE_FUZZ_LIB)
 	@mkdir -p $(@D)
-	$(FUZZ_CC) $(FUZZ_CFLAGS) $(SITL_INC) -o $@ $< $(SITL_LIB_SRCS) $(SITL_UWB_SRCS) $(FC_CORE_FUZZ_LIB) -lm
+	$(FUZZ_CC) $(FUZZ_CFLAGS) $(SITL_INC) -o $@ $< $(SITL_SRCS) $(FC_CORE_FUZZ_LIB) -lm
 
 # The portable modules (everything but main.c) compile for the Cortex-M4F: no OS dependency.
-$(SITL_ARM_OBJS): $(SITL_OUT)/arm/%.o: $(SITL_DIR)/%.c $(SITL_HDRS) $(SITL_UWB_HDRS) $(FC_CORE_HDRS)
+$(SITL_ARM_OBJS): $(SITL_OUT)/arm/%.o: $(SITL_DIR)/%.c $(SITL_HDRS) $(SITL_UWB_HDRS) $(FW_LINK_HDRS) $(FC_CORE_HDRS)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(ARM_CFLAGS) $(SITL_INC) -c -o $@ $<

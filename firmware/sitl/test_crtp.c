@@ -8,7 +8,7 @@
 #include "paramsys.h"
 #include "registry.h"
 #include "sitl.h"
-#include "sitl_test.h"
+#include "link_test.h"
 #include "sitl_vars.h"
 
 typedef struct {
@@ -475,5 +475,5 @@ int main(void)
   test_log_blocks();
   test_params_();
   test_dispatch();
-  return SITL_TEST_EXIT("test_crtp");
+  return LINK_TEST_EXIT("test_crtp");
 }

@@ -5,11 +5,11 @@
  * formation comes from the core's own test encoder (firmware/core/tests/fc_test_tables.c). */
 #include <string.h>
 
-#include "crc32.h"
-#include "le.h"
+#include "link_crc32.h"
+#include "link_le.h"
 #include "fc_test_tables.h"
 #include "sitl.h"
-#include "sitl_test.h"
+#include "link_test.h"
 #include "sitl_vars.h"
 
 #define CAP 4096
@@ -41,19 +41,20 @@ static void send_app(const uint8_t *data, size_t n)
   sitl_handle(&s, &pk);
 }
 
-/* --- a minimal bench-side encoder (the byte layout is checked by test_linkframe's vectors) --- */
+/* --- a minimal bench-side encoder (the byte layout is checked by the vectors of
+ * firmware/link/tests/test_linkframe.c) --- */
 
 static void send_hello(uint16_t caps, uint8_t flags, uint8_t version)
 {
   uint8_t p[6] = {LINK_T_HELLO, down_seq++, version, 0, 0, flags};
-  sitl_le_put(&p[3], caps, 2);
+  link_le_put(&p[3], caps, 2);
   send_app(p, sizeof(p));
 }
 
 static void send_advance(uint64_t t_us)
 {
   uint8_t p[10] = {LINK_T_ADVANCE, down_seq++};
-  sitl_le_put(&p[2], t_us, 8);
+  link_le_put(&p[2], t_us, 8);
   send_app(p, sizeof(p));
 }
 
@@ -61,7 +62,7 @@ static void send_ideal(uint32_t dt_us, float x, float y, float z)
 {
   uint8_t p[29] = {LINK_T_IDEAL_POS, down_seq++};
   float v[6] = {x, y, z, 0, 0, 0};
-  sitl_le_put(&p[2], dt_us, 3);
+  link_le_put(&p[2], dt_us, 3);
   memcpy(&p[5], v, sizeof(v));
   send_app(p, sizeof(p));
 }
@@ -92,15 +93,15 @@ static void send_message(const uint8_t *header, size_t hlen, const uint8_t *body
 static void send_frame(const uint8_t *frame, size_t len, uint64_t rx_ticks, uint32_t dt_us, int skip)
 {
   uint8_t h[11] = {LINK_T_UWB_RX + LINK_FORM_RAW, 0, (uint8_t)len};
-  sitl_le_put(&h[3], rx_ticks, 5);
-  sitl_le_put(&h[8], dt_us, 3);
+  link_le_put(&h[3], rx_ticks, 5);
+  link_le_put(&h[8], dt_us, 3);
   send_message(h, sizeof(h), frame, len, skip);
 }
 
 static void send_table(const uint8_t *blob, size_t len)
 {
   uint8_t h[4] = {LINK_T_TABLE, 0};
-  sitl_le_put(&h[2], len, 2);
+  link_le_put(&h[2], len, 2);
   send_message(h, sizeof(h), blob, len, -1);
 }
 
@@ -155,7 +156,7 @@ static void set_param_u8(const char *group, const char *name, uint8_t value)
   uint16_t id = param_id(group, name);
   crtp_packet_t pk;
   crtp_init(&pk, CRTP_PORT_PARAM, 2);
-  sitl_le_put(pk.data, id, 2);
+  link_le_put(pk.data, id, 2);
   pk.data[2] = value;
   pk.size = 3;
   sitl_handle(&s, &pk);
@@ -196,10 +197,10 @@ static void test_formation_in_lockstep(void)
   CHECK(ack != NULL && ack->size == 15);
   if (ack != NULL) {
     CHECK_EQ(ack->data[1], 0);         /* upstream numbering restarts */
-    CHECK_EQ(sitl_le_get(&ack->data[3], 2), SITL_LINK_CAPS);
+    CHECK_EQ(link_le_get(&ack->data[3], 2), SITL_LINK_CAPS);
     CHECK_EQ(ack->data[5], 1);
     CHECK_EQ(ack->data[6], 0x26);
-    CHECK_EQ(sitl_le_get(&ack->data[7], 8), 0);
+    CHECK_EQ(link_le_get(&ack->data[7], 8), 0);
   }
   CHECK(s.lockstep);
 
@@ -210,7 +211,7 @@ static void test_formation_in_lockstep(void)
   CHECK(blob_len > 100);
   send_table(blob, blob_len);
   const crtp_packet_t *res = find_app(0, LINK_T_TABLE_RESULT, NULL);
-  CHECK(res != NULL && res->size == 5 && res->data[2] == 0 && sitl_le_get(&res->data[3], 2) == blob_len);
+  CHECK(res != NULL && res->size == 5 && res->data[2] == 0 && link_le_get(&res->data[3], 2) == blob_len);
   CHECK(fc_active_table(&s.drone.core) != NULL);
 
   /* the DUT (0x26, follower) at (-1, -1, 1.5); its four neighbours at their nominal places */
@@ -222,7 +223,7 @@ static void test_formation_in_lockstep(void)
   for (unsigned i = 0; i < 4; i++) {
     size_t n = p2p_frame(ids[i], xy[i][0], xy[i][1], 1.5f, frames[i]);
     send_frame(frames[i], n, 1000u + i, 1500u + 1000u * i, -1);
-    crc = sitl_crc32(crc, frames[i], n);
+    crc = link_crc32(crc, frames[i], n);
   }
   CHECK_EQ(s.queue.count, 5);        /* nothing happens before the ADVANCE */
   CHECK_EQ(s.drone.n.uwb_rx, 0);
@@ -235,16 +236,16 @@ static void test_formation_in_lockstep(void)
   if (ack == NULL) {
     return;
   }
-  CHECK_EQ(sitl_le_get(&ack->data[2], 8), 100000);
-  CHECK_EQ(sitl_le_get(&ack->data[10], 4), 4);
-  CHECK_EQ(sitl_le_get(&ack->data[14], 4), crc);
-  CHECK_EQ(sitl_le_get(&ack->data[18], 2), 0);
-  CHECK_EQ(sitl_le_get(&ack->data[20], 2), 0);
-  CHECK_EQ(sitl_le_get(&ack->data[22], 4), s.drone.n.tx_count);
+  CHECK_EQ(link_le_get(&ack->data[2], 8), 100000);
+  CHECK_EQ(link_le_get(&ack->data[10], 4), 4);
+  CHECK_EQ(link_le_get(&ack->data[14], 4), crc);
+  CHECK_EQ(link_le_get(&ack->data[18], 2), 0);
+  CHECK_EQ(link_le_get(&ack->data[20], 2), 0);
+  CHECK_EQ(link_le_get(&ack->data[22], 4), s.drone.n.tx_count);
   CHECK(s.drone.n.tx_count >= 1);
   fc_setpoint_t sp;
   CHECK(fc_get_setpoint(&s.drone.core, &sp));
-  CHECK_EQ(sitl_le_get(&ack->data[26], 4), sp.seq);
+  CHECK_EQ(link_le_get(&ack->data[26], 4), sp.seq);
   CHECK_EQ(sp.seq, 4);               /* p2p mode: one law run per stored frame */
   CHECK_EQ(s.drone.core.stats.p2p[FC_P2P_STORED], 4);
 
@@ -257,16 +258,16 @@ static void test_formation_in_lockstep(void)
     uint64_t t = 0;
     if (p->port == CRTP_PORT_LOG && p->channel == 2) {
       logs++;
-      t = sitl_le_get(&p->data[1], 3) * 1000u;
+      t = link_le_get(&p->data[1], 3) * 1000u;
       CHECK_EQ(t, 10000u * logs);
       float x;
       memcpy(&x, &p->data[4], 4);
       CHECK(x == -1.0f);
-      CHECK_EQ(sitl_le_get(&p->data[8], 4), 4);
+      CHECK_EQ(link_le_get(&p->data[8], 4), 4);
     } else if (p->port == CRTP_PORT_PLATFORM && p->data[0] == LINK_T_SETPOINT) {
-      t = sitl_le_get(&p->data[6], 5);
+      t = link_le_get(&p->data[6], 5);
     } else if (p->port == CRTP_PORT_PLATFORM && p->data[0] == LINK_T_UWB_TX + LINK_FORM_P2P) {
-      t = sitl_le_get(&p->data[8], 5) - SITL_TX_DELAY_US;
+      t = link_le_get(&p->data[8], 5) - SITL_TX_DELAY_US;
     } else {
       continue;
     }
@@ -279,9 +280,9 @@ static void test_formation_in_lockstep(void)
   const crtp_packet_t *tx = find_app(mark, LINK_T_UWB_TX + LINK_FORM_P2P, NULL);
   CHECK(tx != NULL && tx->size == 28);
   if (tx != NULL) {
-    CHECK_EQ(sitl_le_get(&tx->data[8], 5), 2000);
+    CHECK_EQ(link_le_get(&tx->data[8], 5), 2000);
     uint64_t want_ticks = (1000u + (500u * 638976u + 5u) / 10u) & 0xFFFFFFFFFFull; /* from rx 1000 at 1.5 ms */
-    CHECK_EQ(sitl_le_get(&tx->data[3], 5), want_ticks);
+    CHECK_EQ(link_le_get(&tx->data[3], 5), want_ticks);
     uint8_t want[FC_P2P_FRAME_LEN];
     p2p_frame(0x26, -1.0f, -1.0f, 1.5f, want);
     CHECK_EQ(tx->data[13], 0x26);
@@ -297,8 +298,8 @@ static void test_formation_in_lockstep(void)
   }
   CHECK(spk != NULL && spk->size == 30);
   if (spk != NULL) {
-    CHECK_EQ(sitl_le_get(&spk->data[2], 4), 4);
-    CHECK_EQ(sitl_le_get(&spk->data[6], 5), 4500);
+    CHECK_EQ(link_le_get(&spk->data[2], 4), 4);
+    CHECK_EQ(link_le_get(&spk->data[6], 5), 4500);
     CHECK_EQ(spk->data[11], LINK_SP_VELOCITY);
     CHECK_EQ(spk->data[12], FC_SP_FULL);
     CHECK_EQ(spk->data[13], LINK_SP_FLAG_Z_HOLD);
@@ -316,7 +317,7 @@ static void test_formation_in_lockstep(void)
   const crtp_packet_t *err = find_app(mark, LINK_T_ERROR, NULL);
   CHECK(err != NULL && err->data[2] == LINK_E_TIME_BACKWARDS && err->data[3] == LINK_T_ADVANCE);
   ack = find_app(mark, LINK_T_ACK, NULL);
-  CHECK(ack != NULL && sitl_le_get(&ack->data[2], 8) == 100000 && sitl_le_get(&ack->data[18], 2) == 1);
+  CHECK(ack != NULL && link_le_get(&ack->data[2], 8) == 100000 && link_le_get(&ack->data[18], 2) == 1);
 
 
   /* more than 600 s in one step: TOO_FAR, time unchanged */
@@ -325,7 +326,7 @@ static void test_formation_in_lockstep(void)
   err = find_app(mark, LINK_T_ERROR, NULL);
   CHECK(err != NULL && err->data[2] == LINK_E_TOO_FAR);
   ack = find_app(mark, LINK_T_ACK, NULL);
-  CHECK(ack != NULL && sitl_le_get(&ack->data[2], 8) == 100000);
+  CHECK(ack != NULL && link_le_get(&ack->data[2], 8) == 100000);
   CHECK_EQ(s.now_us, 100000);
 
   /* a frame for a later window stays queued across an ADVANCE that does not reach it */
@@ -335,12 +336,12 @@ static void test_formation_in_lockstep(void)
   mark = cap.n;
   send_advance(150000);
   ack = find_app(mark, LINK_T_ACK, NULL);
-  CHECK(ack != NULL && sitl_le_get(&ack->data[10], 4) == 5 && sitl_le_get(&ack->data[20], 2) == 1);
+  CHECK(ack != NULL && link_le_get(&ack->data[10], 4) == 5 && link_le_get(&ack->data[20], 2) == 1);
   CHECK_EQ(s.drone.core.stats.p2p[FC_P2P_STORED], 4);
   mark = cap.n;
   send_advance(200000);
   ack = find_app(mark, LINK_T_ACK, NULL);
-  CHECK(ack != NULL && sitl_le_get(&ack->data[20], 2) == 0);
+  CHECK(ack != NULL && link_le_get(&ack->data[20], 2) == 0);
   CHECK_EQ(s.drone.core.stats.p2p[FC_P2P_STORED], 5);
 
   /* a lost fragment: reported, nothing assembled, the counters do not move */
@@ -374,8 +375,8 @@ static void test_hybrid_and_timeouts(void)
   uint16_t rate_id = param_id("fc", "p2pTxRate");
   crtp_packet_t pk;
   crtp_init(&pk, CRTP_PORT_PARAM, 2);
-  sitl_le_put(pk.data, rate_id, 2);
-  sitl_le_put(&pk.data[2], 20, 2);
+  link_le_put(pk.data, rate_id, 2);
+  link_le_put(&pk.data[2], 20, 2);
   pk.size = 4;
   sitl_handle(&s, &pk);
   CHECK_EQ(s.drone.core.params.p2p_tx_rate_hz, 20);
@@ -387,7 +388,7 @@ static void test_hybrid_and_timeouts(void)
   size_t at = mark;
   uint64_t prev = 0;
   for (const crtp_packet_t *p; (p = find_app(at, LINK_T_UWB_TX + LINK_FORM_P2P, &at)) != NULL; at++) {
-    uint64_t t = sitl_le_get(&p->data[8], 5);
+    uint64_t t = link_le_get(&p->data[8], 5);
     CHECK(prev == 0 || t - prev == 50000);
     prev = t;
   }
@@ -455,5 +456,5 @@ int main(void)
   test_formation_in_lockstep();
   test_hybrid_and_timeouts();
   test_link_errors();
-  return SITL_TEST_EXIT("test_lockstep");
+  return LINK_TEST_EXIT("test_lockstep");
 }

@@ -9,8 +9,8 @@
  *    mis-assembled message.
  *  - link_tx_t: encodes and fragments DUT-to-bench frames (§5) and numbers them.
  */
-#ifndef SITL_LINKFRAME_H
-#define SITL_LINKFRAME_H
+#ifndef LINKFRAME_H
+#define LINKFRAME_H
 
 #include <stdbool.h>
 #include <stddef.h>

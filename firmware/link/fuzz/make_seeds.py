@@ -1,8 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Writes the seed corpus of ``fuzz_link`` (records ``[n][datagram]``, see ``fuzz_link.c``).
+"""Writes the seed corpus of ``fuzz_link`` (firmware/link/fuzz/) and of cf-sitl's ``fuzz_crtp``
+(firmware/sitl/fuzz/): records ``[n][CRTP datagram]``, the input format of both (see their sources).
 
-Usage: ``python firmware/sitl/fuzz/make_seeds.py <dir>``. The link frames come from the bench's
-own encoder (``hil.link.frames``), so the seeds follow the specification.
+Usage: ``python firmware/link/fuzz/make_seeds.py <dir>``. The link frames come from the bench's
+own encoder (``hil.link.frames``), so the seeds follow the specification. ``lockstep`` is a
+session of link frames on the app channel; ``connect`` is what cflib sends on connecting, the way
+into cf-sitl's other ports (``fuzz_link`` skips it).
 """
 
 from __future__ import annotations

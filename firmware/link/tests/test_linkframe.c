@@ -4,9 +4,9 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "crc32.h"
+#include "link_crc32.h"
 #include "linkframe.h"
-#include "sitl_test.h"
+#include "link_test.h"
 
 /* --- helpers --- */
 
@@ -407,9 +407,9 @@ static void test_table_reassembly(void)
 static void test_crc32(void)
 {
   const uint8_t check[] = "123456789";
-  CHECK_EQ(sitl_crc32(0, check, 9), 0xCBF43926u);
-  CHECK_EQ(sitl_crc32(sitl_crc32(0, check, 4), check + 4, 5), 0xCBF43926u);
-  CHECK_EQ(sitl_crc32(0, check, 0), 0);
+  CHECK_EQ(link_crc32(0, check, 9), 0xCBF43926u);
+  CHECK_EQ(link_crc32(link_crc32(0, check, 4), check + 4, 5), 0xCBF43926u);
+  CHECK_EQ(link_crc32(0, check, 0), 0);
 }
 
 int main(void)
@@ -422,5 +422,5 @@ int main(void)
   test_malformed();
   test_form_round_trips();
   test_table_reassembly();
-  return SITL_TEST_EXIT("test_linkframe");
+  return LINK_TEST_EXIT("test_linkframe");
 }

@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-#include "crc32.h"
+#include "link_crc32.h"
 
-uint32_t sitl_crc32(uint32_t crc, const uint8_t *data, size_t len)
+uint32_t link_crc32(uint32_t crc, const uint8_t *data, size_t len)
 {
   uint32_t c = ~crc;
   for (size_t i = 0; i < len; i++) {

@@ -3,7 +3,7 @@
 
 #include <string.h>
 
-#include "le.h"
+#include "link_le.h"
 
 #define UWB_RX_HEADER 11u   /* type, seq, body_len, rx_ticks u40, dt_us u24 */
 #define UWB_TX_HEADER 13u   /* type, seq, body_len, tx_ticks u40, t_us u40 */
@@ -25,7 +25,7 @@ static const uint8_t p2p_template[LINK_MAC_HEADER_LEN] = {
 
 static float get_f32(const uint8_t *p)
 {
-  uint32_t u = (uint32_t)sitl_le_get(p, 4);
+  uint32_t u = (uint32_t)link_le_get(p, 4);
   float f;
   memcpy(&f, &u, 4);
   return f;
@@ -35,7 +35,7 @@ static void put_f32(uint8_t *p, float f)
 {
   uint32_t u;
   memcpy(&u, &f, 4);
-  sitl_le_put(p, u, 4);
+  link_le_put(p, u, 4);
 }
 
 static bool header_matches(const uint8_t *frame, const uint8_t *tmpl)
@@ -178,7 +178,7 @@ static bool start_message(link_rx_t *rx, const uint8_t *pkt, size_t len)
       return false;
     }
     header = TABLE_HEADER;
-    total = (size_t)sitl_le_get(&pkt[2], 2);
+    total = (size_t)link_le_get(&pkt[2], 2);
     if (total == 0 || total > LINK_TABLE_MAX) {
       return false;
     }
@@ -191,8 +191,8 @@ static bool start_message(link_rx_t *rx, const uint8_t *pkt, size_t len)
     if (!body_len_ok((uint8_t)(type & 0x03u), total)) {
       return false;
     }
-    rx->rx_ticks = sitl_le_get(&pkt[3], 5);
-    rx->dt_us = (uint32_t)sitl_le_get(&pkt[8], 3);
+    rx->rx_ticks = link_le_get(&pkt[3], 5);
+    rx->dt_us = (uint32_t)link_le_get(&pkt[8], 3);
   }
   cap = LINK_MTU - header;
   if (len != header + (total < cap ? total : cap)) {
@@ -213,10 +213,10 @@ static void decode_single(uint8_t type, const uint8_t *pkt, link_rx_result_t *re
   m->seq = pkt[1];
   if (type == LINK_T_ADVANCE) {
     m->kind = LINK_MSG_ADVANCE;
-    m->t_us = sitl_le_get(&pkt[2], 8);
+    m->t_us = link_le_get(&pkt[2], 8);
   } else {
     m->kind = LINK_MSG_IDEAL_POS;
-    m->dt_us = (uint32_t)sitl_le_get(&pkt[2], 3);
+    m->dt_us = (uint32_t)link_le_get(&pkt[2], 3);
     for (unsigned k = 0; k < 3; k++) {
       m->pos[k] = get_f32(&pkt[5 + 4 * k]);
       m->vel[k] = get_f32(&pkt[17 + 4 * k]);
@@ -243,7 +243,7 @@ void link_rx_feed(link_rx_t *rx, const uint8_t *pkt, size_t len, link_rx_result_
     res->msg.type = type;
     res->msg.seq = seq;
     res->msg.version = pkt[2];
-    res->msg.caps = (uint16_t)sitl_le_get(&pkt[3], 2);
+    res->msg.caps = (uint16_t)link_le_get(&pkt[3], 2);
     res->msg.flags = pkt[5];
     res->has_msg = true;
     return;
@@ -333,10 +333,10 @@ void link_tx_hello_ack(link_tx_t *tx, uint16_t caps, uint8_t flags, uint8_t radi
   uint8_t p[15];
   p[0] = LINK_T_HELLO_ACK;
   p[2] = LINK_VERSION;
-  sitl_le_put(&p[3], caps, 2);
+  link_le_put(&p[3], caps, 2);
   p[5] = flags;
   p[6] = radio_id;
-  sitl_le_put(&p[7], now_us, 8);
+  link_le_put(&p[7], now_us, 8);
   emit(tx, p, sizeof(p));
 }
 
@@ -344,13 +344,13 @@ void link_tx_ack(link_tx_t *tx, const link_ack_t *a)
 {
   uint8_t p[30];
   p[0] = LINK_T_ACK;
-  sitl_le_put(&p[2], a->t_us, 8);
-  sitl_le_put(&p[10], a->frames, 4);
-  sitl_le_put(&p[14], a->frames_crc, 4);
-  sitl_le_put(&p[18], a->errors, 2);
-  sitl_le_put(&p[20], a->queued, 2);
-  sitl_le_put(&p[22], a->tx_count, 4);
-  sitl_le_put(&p[26], a->sp_seq, 4);
+  link_le_put(&p[2], a->t_us, 8);
+  link_le_put(&p[10], a->frames, 4);
+  link_le_put(&p[14], a->frames_crc, 4);
+  link_le_put(&p[18], a->errors, 2);
+  link_le_put(&p[20], a->queued, 2);
+  link_le_put(&p[22], a->tx_count, 4);
+  link_le_put(&p[26], a->sp_seq, 4);
   emit(tx, p, sizeof(p));
 }
 
@@ -359,7 +359,7 @@ void link_tx_table_result(link_tx_t *tx, int8_t status, uint16_t total_len)
   uint8_t p[5];
   p[0] = LINK_T_TABLE_RESULT;
   p[2] = (uint8_t)status;
-  sitl_le_put(&p[3], total_len, 2);
+  link_le_put(&p[3], total_len, 2);
   emit(tx, p, sizeof(p));
 }
 
@@ -372,7 +372,7 @@ void link_tx_error(link_tx_t *tx, const link_err_t *e)
   p[3] = e->rx_type;
   p[4] = e->expected;
   p[5] = e->rx_seq;
-  sitl_le_put(&p[6], tx->errors, 2);
+  link_le_put(&p[6], tx->errors, 2);
   emit(tx, p, sizeof(p));
 }
 
@@ -380,8 +380,8 @@ void link_tx_setpoint(link_tx_t *tx, const link_setpoint_t *sp)
 {
   uint8_t p[30];
   p[0] = LINK_T_SETPOINT;
-  sitl_le_put(&p[2], sp->sp_seq, 4);
-  sitl_le_put(&p[6], sp->t_us, 5);
+  link_le_put(&p[2], sp->sp_seq, 4);
+  link_le_put(&p[6], sp->t_us, 5);
   p[11] = sp->kind;
   p[12] = sp->status;
   p[13] = sp->flags;
@@ -403,8 +403,8 @@ void link_tx_uwb(link_tx_t *tx, const uint8_t *frame, size_t len, uint64_t tx_ti
   size_t body_len = elide(form, frame, len, body);
   p[0] = (uint8_t)(LINK_T_UWB_TX + form);
   p[2] = (uint8_t)body_len;
-  sitl_le_put(&p[3], tx_ticks, 5);
-  sitl_le_put(&p[8], t_us, 5);
+  link_le_put(&p[3], tx_ticks, 5);
+  link_le_put(&p[8], t_us, 5);
   size_t n = body_len < LINK_MTU - UWB_TX_HEADER ? body_len : LINK_MTU - UWB_TX_HEADER;
   memcpy(&p[UWB_TX_HEADER], body, n);
   emit(tx, p, UWB_TX_HEADER + n);

@@ -1,7 +1,9 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* libFuzzer target: arbitrary datagrams into the SITL's CRTP dispatcher (every port, the
- * link-frame reassembler on the app channel, log and param subsystems, the drone behind them).
- * Input: records [n][n bytes of one datagram: CRTP header + payload], n <= 31.
+ * link frames on the app channel, log and param subsystems, the drone behind them); the link
+ * frames alone are fuzzed by firmware/link/fuzz/fuzz_link.c.
+ * Input: records [n][n bytes of one datagram: CRTP header + payload], n <= 31; the seeds are
+ * firmware/link/fuzz/make_seeds.py's.
  * ADVANCE targets within the 600 s the DUT accepts are capped at 10 s past the current time, so
  * a run stays short (such a target is legitimate, it just simulates that long); farther ones go
  * through and must be refused. */
