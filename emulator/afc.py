@@ -1,16 +1,16 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Python mirror of the firmware core's formation law and relative affine localisation (DESIGN §5).
+"""Python mirror of the firmware core's formation law and relative affine localisation (docs/design.md §1).
 
 Pure functions, world frame, positions as numpy arrays of the formation's dimension d.
 
 * Followers: ``v_i = k * sum_j Omega_ij (z_i - z_j)`` with the stress-matrix ENTRIES Omega_ij
-  (off-diagonal = minus the edge weight), i.e. Zhao's ``zdot = -Omega z`` (afc_math.md §1). The
+  (off-diagonal = minus the edge weight), i.e. Zhao's ``zdot = -Omega z`` (docs/afc_ral.md §1). The
   diagonal is never read, as in fc.c. An optional speed limit clamps the norm.
 * Leaders: the Crazyflie PID position loop, approximated by ``clip(kp * (target - z), +-vmax)`` per
-  axis (afc_math.md §5).
+  axis (docs/afc_ral.md §5).
 * RAL: ``zhat_m = z_i - G^T (p_i - p_m)``, ``G = (H^T H)^-1 H^T X``, rows of H ``p_i - p_j`` and of X
-  ``z_i - z_j`` over the known neighbours j (the form of fc.c at 0d121104, afc_math.md §6), not the
-  thesis pseudocode (afc_math.md §7 bugs 1, 2, 8). Refused, never asserted, when the known
+  ``z_i - z_j`` over the known neighbours j (the form of fc.c at 0d121104, docs/afc_ral.md §6), not the
+  thesis pseudocode (docs/afc_ral.md §7 bugs 1, 2, 8). Refused, never asserted, when the known
   neighbours cannot determine the affine map.
 """
 
@@ -70,7 +70,7 @@ def follower_velocity(formation: Formation, i: int, own: npt.ArrayLike,
     """World-frame velocity of follower ``i`` from its own position and the neighbours given.
 
     Only the neighbours passed in count (an unknown neighbour is left out, never taken to be at the
-    origin: afc_math.md §7 bug 11). Keys are agent indices and must be neighbours of ``i``.
+    origin: docs/afc_ral.md §7 bug 11). Keys are agent indices and must be neighbours of ``i``.
     """
     _check_follower(formation, i)
     own_vec = _point(own, formation.d, "own")
@@ -91,7 +91,7 @@ def leader_velocity(own: npt.ArrayLike, target: npt.ArrayLike, kp: float = 2.0,
                     vmax: float = 1.1) -> FloatArray:
     """Crazyflie PID position loop as a velocity: ``clip(kp * (target - own), -vmax, vmax)`` per axis.
 
-    kp = 2 and vmax = 1.1 m/s are the Crazyflie defaults (afc_math.md §5). Works on any matching
+    kp = 2 and vmax = 1.1 m/s are the Crazyflie defaults (docs/afc_ral.md §5). Works on any matching
     shapes (one agent or N x 3 at once).
     """
     own_arr = np.asarray(own, dtype=np.float64)
@@ -142,7 +142,7 @@ def ral_coefficients(formation: Formation, i: int, missing: int,
     """beta with ``z_i - zhat_m = sum_j beta_j (z_i - z_j)`` over ``known`` (in the order given).
 
     These are the least-squares coefficients of ``p_i - p_m`` on the offsets ``p_i - p_j``: with
-    RAL, agent i's law becomes ``sum_j (Omega_ij + Omega_im beta_j)(z_i - z_j)`` (afc_math.md §6).
+    RAL, agent i's law becomes ``sum_j (Omega_ij + Omega_im beta_j)(z_i - z_j)`` (docs/afc_ral.md §6).
     """
     refusal = ral_refusal(formation, i, known)
     if refusal is not None:

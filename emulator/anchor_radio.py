@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """A TDoA3 anchor's radio behaviour, as ``bitcraze/lps-node-firmware:src/uwb_tdoa_anchor3.c`` does it.
 
-Facts used (lps_crtp_facts.md §2.1, §3, §4 note, §5):
+Facts used (docs/lps_tdoa3.md §2.1, §3, §4 step 4, §5):
 
 - The MCU clock ticks in ms (FreeRTOS). Every event, once ``now > nextAnchorListUpdate``, the anchor
   updates its lists (then again 1000 ms later): the distinct ids heard since the last update (n)

@@ -46,7 +46,7 @@ class ChannelParams:
     """Every effect of the channel, each a named parameter with a realistic default.
 
     Defaults give a few centimetres of line-of-sight ranging error and keep RX-stamp jitter far
-    below the tag's 0.03 ppm clock-correction gate (38 ticks over 20 ms, lps_crtp_facts.md §4).
+    below the tag's 0.03 ppm clock-correction gate (38 ticks over 20 ms, docs/lps_tdoa3.md §4.3).
     """
 
     rx_noise_ticks: float = 2.0

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The tag's clock-correction filter (lps_crtp_facts.md §4 step 4).
+"""The tag's clock-correction filter (docs/lps_tdoa3.md §4 step 4).
 
 Behaves like bitcraze's ``clockCorrectionEngine.c`` on the tag: a candidate ratio (T ticks per An
 tick over the last packet interval) is accepted as *reliable* only if it lies within 0.03 ppm of

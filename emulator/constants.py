@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Physical and protocol constants (lps_crtp_facts.md §3)."""
+"""Physical and protocol constants (docs/lps_tdoa3.md §3)."""
 
 from __future__ import annotations
 

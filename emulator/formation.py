@@ -4,7 +4,7 @@
 ``load_formation("five")`` reads ``fixtures/formations/five.toml`` and rejects any formation the
 checker does not pass (``validate=False`` skips the checker, for the checker's own tests).
 
-Checker conditions (afc_math.md §1-§3, §6), each reported by name:
+Checker conditions (docs/afc_ral.md §1-§3, §6), each reported by name:
 
 * ``symmetry``: Omega = Omega^T.
 * ``equilibrium``: Omega [p 1] = 0, i.e. Omega p = 0 and zero row sums.
@@ -20,7 +20,7 @@ Checker conditions (afc_math.md §1-§3, §6), each reported by name:
 Tolerance (``DEFAULT_TOL`` = 1e-6, relative to the spectral norm of Omega): a stress solved in
 double precision is about 1e-15 off and one stored as float32 (the firmware's table) about 1e-7,
 while the thesis's 4-decimal 7-drone weights are 1e-4 off and bias the followers by 5 mm
-(afc_math.md §3). 1e-6 accepts the first two with margin and rejects the rounding. Eigenvalues
+(docs/afc_ral.md §3). 1e-6 accepts the first two with margin and rejects the rounding. Eigenvalues
 below ``tol * |Omega|`` count as zero for ``rank``, ``psd`` and ``omega_ff_pd``.
 
 An agent that keeps exactly d known neighbours when one is missing gets an exact fit and therefore
@@ -128,7 +128,7 @@ class Formation:
     def targets(self) -> FloatArray:
         """N x d end state: the leaders' set-points and the followers' equilibrium
         ``-Omega_ff^-1 Omega_fl z_l``. With leaders at ``A p_l + b`` this is ``A p + b``: the reference
-        of the RSE (afc_math.md §2, bug 14), not the nominal p. ValueError if Omega_ff is not
+        of the RSE (docs/afc_ral.md §2, §7 bug 14), not the nominal p. ValueError if Omega_ff is not
         positive definite (the followers' end state would depend on where they start)."""
         result = np.zeros((len(self.ids), self.d))
         result[list(self.leaders)] = self.leader_targets

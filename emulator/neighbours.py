@@ -7,7 +7,7 @@ Each emulated agent is a thesis non-DUT drone: it runs plain AFC (no RAL) on wha
   followers run the stress law (``afc.stress_velocities``) in x, y (and z when d = 3) on their own
   position ESTIMATE and the latest position each neighbour has broadcast to them; with d = 2 they
   hold the formation's altitude with the PID loop. A neighbour never heard is left out of the sum,
-  never taken to be at the origin (afc_math.md §7 bug 11). Both laws are evaluated agent by agent
+  never taken to be at the origin (docs/afc_ral.md §7 bug 11). Both laws are evaluated agent by agent
   on floats (the step's hot path); tests/emulator/test_neighbours.py holds them equal to afc's.
 * Before ``engage_s`` every agent hovers above its start at the formation's altitude (take-off).
 * Velocity tracking is first order with time constant ``tau_s``, integrated exactly for a command
@@ -48,7 +48,7 @@ _NEVER: Final = -math.inf
 
 @dataclass(frozen=True)
 class SwarmParams:
-    """Dynamics, estimate error and timing of the emulated agents (afc_math.md §5 defaults)."""
+    """Dynamics, estimate error and timing of the emulated agents (docs/afc_ral.md §5 defaults)."""
 
     tau_s: float = 0.25
     """First-order velocity tracking time constant (0 = ideal integrator)."""

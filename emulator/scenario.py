@@ -21,7 +21,7 @@ SwarmParams) - the emulated agents' dynamics.
 
 ``[p2p]``: how emulated agents broadcast: ``policy`` "rate" (every ``1 / rate_hz`` s, each period
 drawn uniformly within +-``jitter_s``) or "thesis" (like the fork: try on every radio event,
-lps_crtp_facts.md §6).
+docs/lps_tdoa3.md §6.3).
 
 ``[channel]``: :meth:`emulator.channel.ChannelParams.from_table`. ``[clocks]``:
 :class:`emulator.clock.ClockParams` fields.

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Reference tag-side TDoA engine: the oracle for emulated packets (lps_crtp_facts.md §4).
+"""Reference tag-side TDoA engine: the oracle for emulated packets (docs/lps_tdoa3.md §4).
 
 Behaves like bitcraze's ``tdoaEngine.c`` with ``lpsTdoa3Tag.c`` (and ``lpsTdoa2Tag.c``) around it,
 per packet from anchor An:
@@ -19,7 +19,7 @@ per packet from anchor An:
 6. enqueue only if both positions were stored within 2 s (stEst); then store An's RX/TX/seq and
    the appended LPP position.
 
-Two later upstream rejections, not in the facts, can be switched on (both in
+Two later upstream rejections (docs/lps_tdoa3.md §4.4) can be switched on (both in
 ``bitcraze/crazyflie-firmware`` tdoaEngine.c since 2026): ``reject_stale_remote`` (PR #1705) skips a
 candidate Ar whose packet reached the tag a full 32-bit wrap (minus a 2^20-tick margin) or more
 before An's; without it the engine aliases such pairs into errors of 2^32 * (cc - 1) ticks, about
@@ -97,7 +97,7 @@ class TdoaEngine:
     """One tag's TDoA engine. ``match``: "random" (TDoA3 default) or "youngest" (TDoA2 default).
 
     ``reject_stale_remote`` and ``geometry_limit`` switch on the upstream rejections described in
-    the module docstring (off by default: the engine of lps_crtp_facts.md §4).
+    the module docstring (off by default: the engine of docs/lps_tdoa3.md §4).
     """
 
     def __init__(

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The tag's per-anchor storage (lps_crtp_facts.md §4 steps 2, 3 and 8).
+"""The tag's per-anchor storage (docs/lps_tdoa3.md §4 steps 2, 3 and 8).
 
 Behaves like bitcraze's ``tdoaStorage.c``: 16 anchor slots; when none is free the slot with the
 oldest last-update time is wiped and reused. Each slot keeps the anchor's last RX/TX stamps and

@@ -21,12 +21,12 @@ Listeners: a TDoA3 frame is processed by the anchors and the observed receivers,
 the emulated agents and the observed receivers (real anchors ignore 0xF1, but every frame occupies
 air time at every device, so it still destroys what it overlaps). RX stamps:
 ``receiver_clock(t_tx + d/c) + K + noise`` with K = ANTENNA_DELAY_TICKS for every device, so the
-anchors' ToF, their remote RX stamps and the tag's stamps all carry the same K (facts §4).
+anchors' ToF, their remote RX stamps and the tag's stamps all carry the same K (docs/lps_tdoa3.md §4.3).
 
 P2P policies of the emulated agents: ``rate`` (period ``1 / rate_hz`` +- uniform jitter, first
 TX at a random phase) and ``thesis`` (the fork: on every radio event - a frame arriving while
 the radio listens, or its own TX done - transmit if ``nextTxTick < now`` in ms; then
-``nextTxTick = now + (rand() % 10 - 5)``, whose negative half means "due at once", facts §6).
+``nextTxTick = now + (rand() % 10 - 5)``, whose negative half means "due at once", docs/lps_tdoa3.md §6.3).
 Both set up at the event and transmit 500 us later (system time + 500 us).
 
 Frames the DUT sends (:meth:`World.inject_tx`) are put on the air at the time given. One given

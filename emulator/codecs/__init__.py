@@ -2,7 +2,7 @@
 """Byte-exact codecs for the UWB frames of the bench: MAC header, TDoA3, TDoA2, LPP, thesis P2P.
 
 :func:`decode_frame` classifies a frame the way every receiver does, purely by MAC payload
-byte 0 (lps_crtp_facts.md §1): 0x30 TDoA3, 0x22 TDoA2, 0xF0 stand-alone LPP, 0xF1 thesis P2P.
+byte 0 (docs/lps_tdoa3.md §1): 0x30 TDoA3, 0x22 TDoA2, 0xF0 stand-alone LPP, 0xF1 thesis P2P.
 The MAC header is returned as it is; receivers never check FCF, seq, PAN or destination. TWR
 frames (0x01..0x04) and unknown types are not decoded (no part of the bench sends them) and
 raise :class:`emulator.errors.DecodeError`, as does every malformed frame: ``decode_frame``

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""LPP short packets: ``0xF0``, a type byte, then the type's data (lps_crtp_facts.md §2.1).
+"""LPP short packets: ``0xF0``, a type byte, then the type's data (docs/lps_tdoa3.md §2.3).
 
 Data layouts, read in ``bitcraze/lps-node-firmware`` ``inc/lpp.h`` and ``src/lpp.c`` (commit
 f6cb9163), the anchor side that acts on them. All structs are packed, little-endian (STM32):

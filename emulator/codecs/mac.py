@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""IEEE 802.15.4 MAC header as the Loco Positioning firmwares lay it out (lps_crtp_facts.md §1).
+"""IEEE 802.15.4 MAC header as the Loco Positioning firmwares lay it out (docs/lps_tdoa3.md §1).
 
 The header is a packed little-endian struct of 21 bytes: FCF (uint16), seq (uint8), PAN id (uint16),
 destination and source addresses (uint64 each, byte 0 least significant). The FCS the DW1000

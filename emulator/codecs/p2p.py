@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The thesis fork's drone-to-drone position broadcast (lps_crtp_facts.md §6).
+"""The thesis fork's drone-to-drone position broadcast (docs/lps_tdoa3.md §6.1).
 
 ``sendPosition`` in ``shossains/dollaFlie-firmware:src/deck/drivers/src/lpsTdoa3Tag.c`` never
 initialises its MAC header, so the 35-byte frame is:

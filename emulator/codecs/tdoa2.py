@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""TDoA2 anchor packets (lps_crtp_facts.md §2.2; ``bitcraze/lps-node-firmware`` tdoa2_protocol.md).
+"""TDoA2 anchor packets (docs/lps_tdoa3.md §2.2;
+bitcraze/lps-node-firmware:docs/protocols/tdoa2_protocol.md).
 
 MAC payload, 57 bytes, little-endian: type 0x22, ``seq[8]`` (uint8), ``timestamps[8]`` (uint32),
 ``distances[8]`` (uint16), then optionally the 14-byte LPP position ``F0 01 x y z`` at offset 57.

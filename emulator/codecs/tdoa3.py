@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""TDoA3 anchor packets (lps_crtp_facts.md §2.1; ``bitcraze/lps-node-firmware`` tdoa3_protocol.md).
+"""TDoA3 anchor packets (docs/lps_tdoa3.md §2.1;
+bitcraze/lps-node-firmware:docs/protocols/tdoa3_protocol.md).
 
 MAC payload layout, little-endian, packed:
 

@@ -90,7 +90,7 @@ static void send_neighbours(pil_bench_t *b) {
 static bool near(float a, float b, float tol) { return fabsf(a - b) <= tol; }
 
 /* Own error e and exact neighbours: sum_j Omega_ij (z_i - z_j) = -Omega_ii e, since the stress
- * rows sum to zero and Omega p = 0 (afc_math.md §1). */
+ * rows sum to zero and Omega p = 0 (docs/afc_ral.md §1). */
 static const char *check_velocity(const pil_bench_t *b, uint8_t status) {
   fc_setpoint_t sp;
   if (!fc_get_setpoint(&b->core, &sp) || sp.kind != FC_SETPOINT_VELOCITY || sp.status != status) {

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* CRTP packets as the Crazyflie firmware and cflib 0.1.34 exchange them (lps_crtp_facts.md §7).
+/* CRTP packets as the Crazyflie firmware and cflib 0.1.34 exchange them (docs/crtp_cflib.md §1).
  * Header byte: port = bits 7-4, channel = bits 1-0; bits 3-2 are link bits that cflib sets and
  * the firmware leaves 0, so they are ignored on receive and sent as 0. Payload <= 30 bytes. */
 #ifndef SITL_CRTP_H

@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * The SITL drone: what runs on the DUT between its UWB radio and its commander, with the
- * locodeck's event model (lps_crtp_facts.md §6, §8). Every UWB radio event at DUT time t
+ * locodeck's event model (docs/lps_tdoa3.md §6, §7). Every UWB radio event at DUT time t
  * (packet received, packet sent, timeout) is handled in this order:
  *
  *   1. fc_on_uwb_event (hybrid mode runs the formation law here, thesis Algorithm 2);

@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * The CRTP log subsystem (port 5) as crazyflie-firmware's log.c serves it to cflib 0.1.34
- * (lps_crtp_facts.md §7): TOC v2 on channel 0, block control on channel 1 (every reply is the
+ * (docs/crtp_cflib.md §4, §5): TOC v2 on channel 0, block control on channel 1 (every reply is the
  * 3 bytes [cmd, blockId, errno]), periodic data on channel 2 ([blockId, timestamp u24 ms,
  * values...], at most 26 value bytes).
  *

@@ -7,7 +7,7 @@
  * by offset (offsetof), or, for log variables computed on read (statsCnt rates, setpoint
  * fields), by a getter that gets the base and the current time.
  *
- * TOC wire rules (lps_crtp_facts.md §7): ids are 0..n-1 in table order; a TOC item reply is
+ * TOC wire rules (docs/crtp_cflib.md §4): ids are 0..n-1 in table order; a TOC item reply is
  * [cmd, id u16, type, group, 0, name, 0] with group + name + 2 <= 26 characters.
  * TOC CRC: CRC-32 (zlib) over, for each row in order, [type byte][group][0x00][name][0x00].
  * It changes whenever a row is added, removed, renamed, retyped or reordered.

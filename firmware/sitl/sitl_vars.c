@@ -18,7 +18,7 @@
  *   tdoaEngine     stRx ... stMiss as rates over 500 ms; cc, tof, tdoa for logId / logOthrId
  *   sitl           SITL counters: frames by kind, EKF updates, radio events, TX, link errors,
  *                  injections dropped on a full queue, CRTP packets accepted without effect
- * Params: fc.* (DESIGN.md §5; stored in the core's param struct, whose types they match),
+ * Params: fc.* (docs/design.md §1; stored in the core's param struct, whose types they match),
  * kalman.* and tdoa3.stddev / tdoaEngine.* (Crazyflie names), sitl.*.
  */
 #include "sitl_vars.h"

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* CRTP side of the SITL: registry conversions and TOC CRC, the log and param subsystems byte by
- * byte as cflib 0.1.34 expects them (lps_crtp_facts.md §7), and the port dispatcher. */
+ * byte as cflib 0.1.34 expects them (docs/crtp_cflib.md §4-§7), and the port dispatcher. */
 #include <math.h>
 #include <string.h>
 

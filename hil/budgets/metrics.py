@@ -5,7 +5,7 @@ Every metric returns a :class:`Measurement`: the value, how many samples it rest
 value is NaN) why it could not be computed. Deciding PASS/FAIL/INCONCLUSIVE is the evaluator's job.
 
 Errors are RSE = ||z - target|| over the chosen axes (thesis eq. 2.6), always against the agent's
-target A p + b (afc_math.md §2), never the nominal p. RMSE is the usual sqrt(mean(RSE^2)): the
+target A p + b (docs/afc_ral.md §2), never the nominal p. RMSE is the usual sqrt(mean(RSE^2)): the
 thesis's eq. 2.7 prints the root over the mean of the unsquared norms, which has units of sqrt(m);
 its tables are in metres, i.e. the usual RMSE.
 """

@@ -116,7 +116,7 @@ class RunClock:
 
 
 class DutClockMap:
-    """Maps DUT clock stamps to bench time (mcap_notes §3): the offset is the running minimum of
+    """Maps DUT clock stamps to bench time (docs/mcap.md §2): the offset is the running minimum of
     ``t_ns - dut_ns``, which picks the lowest-latency sample. Thread-safe."""
 
     def __init__(self) -> None:

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The Python mirror of the formation law and RAL, against the independent numbers of afc_math.md."""
+"""The Python mirror of the formation law and RAL, against the independent numbers of docs/afc_ral.md."""
 
 from __future__ import annotations
 
@@ -157,7 +157,7 @@ def test_ral_avoids_the_thesis_bugs() -> None:
     assert not isinstance(inferred, RalRefusal)
     np.testing.assert_allclose(inferred, [-1.01, 1.0], atol=1e-12)
     # Alg. 4 line 16 as printed (z_ij - z_i) would give (1.01, 3.0); the pre-0d121104 code (absolute
-    # X, zero base) (0.11, -1.89): both far from the answer above (afc_math.md §6, §7 bugs 2 and 8).
+    # X, zero base) (0.11, -1.89): both far from the answer above (docs/afc_ral.md §6, §7 bugs 2 and 8).
     assert np.abs(inferred - [1.01, 3.0]).min() > 1.0
     assert np.linalg.norm(inferred - [0.11, -1.89]) > 1.0
 

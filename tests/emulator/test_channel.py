@@ -28,7 +28,7 @@ def test_default_noise_gives_a_few_cm_of_los_ranging_error() -> None:
 
 def test_default_noise_keeps_consecutive_clock_ratios_inside_the_tag_gate() -> None:
     # Tag clock correction: ratio of two consecutive 20 ms intervals of one anchor must stay within
-    # 3e-8 of the filtered value (lps_crtp_facts.md §4): the ratio error is (e2 - e1) / interval.
+    # 3e-8 of the filtered value (docs/lps_tdoa3.md §4 step 4): the ratio error is (e2 - e1) / interval.
     errors = _errors(DEFAULT, 20001)
     interval_ticks = 0.020 * DW_TICK_HZ
     ratio_error = np.diff(errors) / interval_ticks

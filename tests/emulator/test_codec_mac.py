@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""MAC header codec: golden bytes from lps_crtp_facts.md §1, round trips, errors."""
+"""MAC header codec: golden bytes from docs/lps_tdoa3.md §1, round trips, errors."""
 
 from __future__ import annotations
 

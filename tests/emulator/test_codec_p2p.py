@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Thesis P2P frame: golden bytes from lps_crtp_facts.md §6, round trips, leniency, errors."""
+"""Thesis P2P frame: golden bytes from docs/lps_tdoa3.md §6.1, round trips, leniency, errors."""
 
 from __future__ import annotations
 

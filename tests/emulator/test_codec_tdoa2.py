@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""TDoA2 codec: golden bytes written from lps_crtp_facts.md §2.2, round trips, errors."""
+"""TDoA2 codec: golden bytes written from docs/lps_tdoa3.md §2.2, round trips, errors."""
 
 from __future__ import annotations
 

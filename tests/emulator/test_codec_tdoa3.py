@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""TDoA3 codec: golden bytes written from lps_crtp_facts.md §2.1, round trips, errors."""
+"""TDoA3 codec: golden bytes written from docs/lps_tdoa3.md §2.1, round trips, errors."""
 
 from __future__ import annotations
 
@@ -68,7 +68,7 @@ def test_eight_remotes_golden() -> None:
 
 
 def test_full_entries_give_the_facts_frame_length() -> None:
-    """Facts §2.1: 8 full entries + LPP = 85-byte payload, 106-byte frame (without FCS)."""
+    """docs/lps_tdoa3.md §2.1: 8 full entries + LPP = 85-byte payload, 106-byte frame (without FCS)."""
     packet = Tdoa3Packet(1, 2, tuple(RemoteEntry(i, i, i, 40000) for i in range(8)), (0.0, 0.0, 0.0))
     assert len(tdoa3.encode_frame(0, packet)) == 106
 

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Formation fixtures, the loader's errors and every condition of the stress checker.
 
-Reference numbers are those of afc_math.md, computed there independently of this code.
+Reference numbers are those of docs/afc_ral.md, computed there independently of this code.
 """
 
 from __future__ import annotations
@@ -129,7 +129,7 @@ def test_seven_firmware_rounding_is_rejected_and_biases_by_5_mm() -> None:
     found = check_formation(rounded)
     assert "equilibrium" in {failure.condition for failure in found}
     message = next(failure.message for failure in found if failure.condition == "equilibrium")
-    assert "5.10 mm" in message  # afc_math.md §3: the rounding biases the followers by 5.1 mm
+    assert "5.10 mm" in message  # docs/afc_ral.md §3: the rounding biases the followers by 5.1 mm
     matrix, offset = seven.affine_map()
     image = seven.nominal @ matrix.T + offset
     assert np.abs(rounded.targets() - image).max() > 1e-3  # at the cage set-points still ~3 mm
@@ -163,13 +163,13 @@ def test_tolerance_accepts_float32_storage() -> None:
 def test_ral_cases_of_the_shipped_formations() -> None:
     five = {(c.agent, c.missing): c for c in ral_cases(load_formation("five"))}
     assert five[(4, 3)].status == "ok" and five[(3, 4)].status == "ok"
-    assert "-0.1059" in five[(4, 3)].message  # drone 5's loop gain 0.367 -> 0.106 (afc_math.md §6)
+    assert "-0.1059" in five[(4, 3)].message  # drone 5's loop gain 0.367 -> 0.106 (docs/afc_ral.md §6)
     leaders = [case for case in five.values() if case.missing in (0, 1, 2)]
     assert len(leaders) == 6 and all(case.status == "leader_unsupported" for case in leaders)
     assert "zero eigenvalue" in five[(3, 0)].message and "-0.6363" in five[(3, 0)].message
     seven = ral_cases(load_formation("seven"))
     freezes = {(c.agent, c.missing) for c in seven if c.status == "freezes"}
-    assert freezes == {(5, 3), (5, 6), (6, 4), (6, 5)}  # agents with 3 neighbours (afc_math.md §6)
+    assert freezes == {(5, 3), (5, 6), (6, 4), (6, 5)}  # agents with 3 neighbours (docs/afc_ral.md §6)
     square = ral_cases(load_formation("square4"))
     assert {c.status for c in square} == {"leader_unsupported"}
 
@@ -177,7 +177,7 @@ def test_ral_cases_of_the_shipped_formations() -> None:
 def test_ill_conditioned_ral_is_infeasible(monkeypatch: pytest.MonkeyPatch) -> None:
     five = load_formation("five")
     offsets = five.nominal[4] - five.nominal[[0, 1, 2]]
-    assert np.linalg.cond(offsets.T @ offsets) == pytest.approx(11.4, abs=0.05)  # afc_math.md §6
+    assert np.linalg.cond(offsets.T @ offsets) == pytest.approx(11.4, abs=0.05)  # docs/afc_ral.md §6
     monkeypatch.setattr(afc, "RAL_COND_MAX", 10.0)
     found = check_formation(five)
     assert {failure.condition for failure in found} == {"ral_feasible"}

@@ -2,7 +2,7 @@
 """Reference TDoA engine: clock-correction gate, matching, expiry, wraps, sign and order.
 
 The packets come from ``Synth``, a few lines of geometry and clocks written here from
-lps_crtp_facts.md §4 (ToF = d/c*F + K in sender ticks, every RX stamp includes the same K),
+docs/lps_tdoa3.md §4.3 (ToF = d/c*F + K in sender ticks, every RX stamp includes the same K),
 independent of the emulator's world; individual tests then tamper with single fields.
 """
 
@@ -231,7 +231,7 @@ def _stale_pair(engine: TdoaEngine) -> tuple[Synth, TdoaMeasurement | None]:
 
 
 def test_engine_truncates_to_32_bits_not_40() -> None:
-    """Facts §3/§4: a tag-side gap over one 32-bit wrap (67.2 ms) aliases; the known error is
+    """docs/lps_tdoa3.md §3, §4.4: a tag-side gap over one 32-bit wrap (67.2 ms) aliases; the known error is
     2^32 * (cc - 1) ticks, because the anchor side is scaled by cc and the tag side is not."""
     synth, m = _stale_pair(TdoaEngine())
     assert m is not None

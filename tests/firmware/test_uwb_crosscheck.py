@@ -4,7 +4,7 @@
 The emulated world (scenario ``lps_static``, seed 1, 5 s) gives the DUT's receptions. The same
 stream goes line by line ("<rx_ticks40> <now_ms> <frame hex>") into ``build/fw/uwb/uwb-replay``
 (C decoder + engine, firmware/sitl/uwb/) and into ``emulator.tdoa_engine.TdoaEngine``. Both
-implement lps_crtp_facts.md §4 with the same deterministic matching rules ("youngest", and
+implement docs/lps_tdoa3.md §4 with the same deterministic matching rules ("youngest", and
 "random" with its uint8 offset incremented on every call), so they must produce the same
 measurements: the same (Ar, An) pairs for the same receptions, in the same order, the same
 distance differences as float32 values (uwb-replay prints them with %.9g, which round-trips a

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* Affine formation control law for a follower (afc_math.md §1):
+/* Affine formation control law for a follower (docs/afc_ral.md §1):
  *     v_i = k * sum_j Omega_ij (z_i - z_j)
  * with Omega_ij the STRESS-MATRIX ENTRIES (off-diagonal = minus the edge weight), as fc.c does.
  * This is Zhao's law zdot = -Omega z; plugging stress entries into the edge-weight form (the

@@ -28,7 +28,7 @@
 typedef enum { FC_MODE_P2P = 0, FC_MODE_HYBRID = 1 } fc_mode_t;
 typedef enum { FC_POS_UWB = 0, FC_POS_IDEAL = 1 } fc_pos_source_t;
 
-/* Thesis-compatible params (DESIGN.md §5). Defaults set by fc_init are in brackets. */
+/* Thesis-compatible params (docs/design.md §1). Defaults set by fc_init are in brackets. */
 typedef struct {
   uint8_t formation_control;   /* fc.formationControl: 0 off [0], anything else on */
   uint8_t missing_index;       /* fc.missingDrone: table INDEX 0..n-1 of a drone whose frames are
@@ -57,7 +57,7 @@ typedef enum {
   FC_SP_FULL,           /* follower: every neighbour's latest P2P position was used */
   FC_SP_RAL,            /* follower: the neighbours in `inferred` were inferred by RAL */
   FC_SP_RAL_DEGENERATE, /* as FC_SP_RAL with exactly d known neighbours: the fit is exact, so the
-                           command is identically zero whatever the positions (afc_math.md §6) */
+                           command is identically zero whatever the positions (docs/afc_ral.md §6) */
   FC_SP_HOLD,           /* follower: RAL refused (ral_status says why); zero velocity, i.e. hold,
                            never a law fed with stale or zero positions */
 } fc_setpoint_status_t;

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* The thesis fork's P2P position frame (lps_crtp_facts.md §6), byte-exact:
+/* The thesis fork's P2P position frame (docs/lps_tdoa3.md §6.1), byte-exact:
  *
  *   offset  bytes  content
  *   0..12   13     zero: FCF, seq, PAN and destination are never initialised by the fork

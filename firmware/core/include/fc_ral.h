@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* Relative affine localisation (afc_math.md §6, the firmware form): with H the rows p_i - p_j and
+/* Relative affine localisation (docs/afc_ral.md §6, the firmware form): with H the rows p_i - p_j and
  * X the rows z_i - z_j over the KNOWN neighbours j (nominal p, measured z),
  *     G = (H^T H)^-1 H^T X            (d x d, once per law execution)
  *     z_m = z_i - G^T (p_i - p_m)     (for every missing neighbour m)

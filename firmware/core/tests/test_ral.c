@@ -206,7 +206,7 @@ static void core_exact(void) {
 
   /* Off the formation by delta, the full law gives v = -Omega_55 delta, and RAL gives
    * v = -g delta with g = Omega_55 + Omega_54 (1 - sum(alpha)), alpha = H (H^T H)^-1 (p_5 - p_4)
-   * the LS coefficients (afc_math.md §6: alpha = (-0.222, 1.111, -0.778), g = 0.106). */
+   * the LS coefficients (docs/afc_ral.md §6: alpha = (-0.222, 1.111, -0.778), g = 0.106). */
   const double a[4] = {0.67, 0, 0, 1};
   const double b[2] = {-0.34, 0};
   rig_init(&g, &f, 0x26);

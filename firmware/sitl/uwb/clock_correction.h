@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
- * Tag-side clock correction of one anchor (lps_crtp_facts.md §4 step 4): the ratio "tag ticks per
+ * Tag-side clock correction of one anchor (docs/lps_tdoa3.md §4 step 4): the ratio "tag ticks per
  * anchor tick", estimated from consecutive packets of that anchor.
  *
  *  - candidate = trunc32(rx_new - rx_old) / trunc32(tx_new - tx_old), or -1 if the denominator is 0;

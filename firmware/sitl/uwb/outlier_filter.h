@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
- * The Crazyflie's default TDoA outlier filter, "integrator" (lps_crtp_facts.md §4):
+ * The Crazyflie's default TDoA outlier filter, "integrator" (docs/lps_tdoa3.md §4.2):
  *  - a sample with distance_diff^2 >= |p0 - p1|^2 is physically impossible and dropped without
  *    touching the integrator or its timestamp;
  *  - otherwise dt = min(now - last, 30) ms; |error| < 2 std_dev raises the integrator by dt (max

@@ -1,13 +1,13 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * TDoA3 frame decoder: a whole UWB frame as the DW1000 hands it to the tag (21-byte IEEE 802.15.4
- * MAC header + MAC payload, FCS already stripped), bounds-checked (lps_crtp_facts.md §1, §2.1).
+ * MAC header + MAC payload, FCS already stripped), bounds-checked (docs/lps_tdoa3.md §1, §2.1).
  *
  * What is checked, and why:
  *  - The MAC header is not interpreted beyond its length and the source byte: real receivers never
  *    check FCF, seq, PAN or destination (no DW1000 frame filtering). anchor_id = frame byte 13
  *    (source address AND 0xFF), whatever the address base (0xBCCF anchors, 0xCFBC hybrid CFs).
- *  - The packet type is MAC payload byte 0 and must be 0x30. A thesis P2P frame (0xF1, facts §6),
+ *  - The packet type is MAC payload byte 0 and must be 0x30. A thesis P2P frame (0xF1, docs/lps_tdoa3.md §6),
  *    a TDoA2 packet (0x22), an LPP (0xF0) or a TWR packet is not TDoA3 and gets UWB_TDOA3_ERR_TYPE.
  *  - A frame longer than the 802.15.4 limit (127 bytes with the 2-byte FCS, so 125 here) cannot
  *    have come off the air and gets UWB_TDOA3_ERR_FRAME_LEN. That limit also bounds the number of
@@ -22,7 +22,7 @@
  *    read past the received frame (0xF0 without a type byte, or an anchor-position LPP shorter than
  *    12 data bytes) the frame is malformed: UWB_TDOA3_ERR_LPP_TYPE / UWB_TDOA3_ERR_LPP_POSITION.
  *    A non-finite coordinate is rejected with UWB_TDOA3_ERR_LPP_POSITION as well (deviation from
- *    the tag, which would feed NaN into its estimator; DESIGN.md §10: malformed input is dropped).
+ *    the tag, which would feed NaN into its estimator; docs/design.md §3: malformed input is dropped).
  *
  * Fields are copied as the tag uses them: the header seq keeps all 8 on-air bits (the engine
  * masks it with 0x7F); a remote entry's seq byte is split into has_tof (bit 7) and seq (bits 0-6).
@@ -38,7 +38,7 @@
 #define UWB_MAC_SOURCE_OFFSET 13u      /* low byte of the source address = the sender id */
 #define UWB_FRAME_MAX_LEN 125u         /* 127-byte 802.15.4 frame minus the 2-byte FCS */
 #define UWB_PACKET_TYPE_TDOA3 0x30u
-#define UWB_PACKET_TYPE_P2P 0xF1u      /* thesis fork P2P position frame (facts §6) */
+#define UWB_PACKET_TYPE_P2P 0xF1u      /* thesis fork P2P position frame (docs/lps_tdoa3.md §6.1) */
 #define UWB_TDOA3_MAX_REMOTES 16u      /* 6-byte entries that fit in a UWB_FRAME_MAX_LEN frame */
 
 typedef struct {

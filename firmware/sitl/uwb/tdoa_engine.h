@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
- * Tag-side TDoA engine (lps_crtp_facts.md §4), the behaviour of the Crazyflie's tdoaEngine /
+ * Tag-side TDoA engine (docs/lps_tdoa3.md §4), the behaviour of the Crazyflie's tdoaEngine /
  * tdoaStorage / clockCorrectionEngine / lpsTdoa3Tag receive path, written from the facts.
  *
  * For each decoded TDoA3 packet from anchor An, uwb_tdoa_engine_process:
@@ -83,7 +83,7 @@ void uwb_tdoa_engine_process(uwb_tdoa_engine_t *e, const uwb_tdoa3_t *pkt, uint6
                              uint32_t now_ms, uwb_tdoa_cb cb, void *ctx);
 
 /* Count a received frame that is not TDoA3 (the tag's stRx counts every received frame, P2P
- * included, facts §6). */
+ * included, docs/lps_tdoa3.md §6.2). */
 void uwb_tdoa_engine_count_rx(uwb_tdoa_engine_t *e);
 
 #endif

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
- * Per-anchor storage of the tag-side TDoA engine (lps_crtp_facts.md §4 steps 2, 3, 7, 8).
+ * Per-anchor storage of the tag-side TDoA engine (docs/lps_tdoa3.md §4 steps 2, 3, 7, 8).
  *
  *  - 16 anchor slots. Looking up an id that has no slot creates one: the first unused slot, else
  *    the slot with the oldest last_update_ms strictly before now (slot 0 if none is older).

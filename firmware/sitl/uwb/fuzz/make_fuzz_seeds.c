@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * Writes the seed corpus of fuzz_tdoa3 into the directory argv[1]: short reception streams of the
- * simulated anchor world (tests/sim.h), encoded as anchor TDoA3 frames (lps_crtp_facts.md §1, §2.1)
+ * simulated anchor world (tests/sim.h), encoded as anchor TDoA3 frames (docs/lps_tdoa3.md §1, §2.1)
  * in fuzz_tdoa3's record layout [len u8][dt_ms u8][rx_step u32 LE][frame]. Seeds give the fuzzer
  * valid streams that reach clock correction, matching and the EKF from the first run.
  */

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
- * A small noise-free TDoA3 world for the engine tests, built only from lps_crtp_facts.md §2-§4:
+ * A small noise-free TDoA3 world for the engine tests, built only from docs/lps_tdoa3.md §2-§4:
  * anchors and the tag each have a DW1000 clock (offset + drift); an anchor's packet carries its
  * 32-bit TX stamp and, for every anchor it has heard, that anchor's last seq, this anchor's 32-bit
  * RX stamp of it and the ToF in this anchor's ticks, all including the same antenna-delay

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* TDoA3 decoder: golden vectors written by hand from lps_crtp_facts.md §1, §2.1 and §6. */
+/* TDoA3 decoder: golden vectors written by hand from docs/lps_tdoa3.md §1, §2.1 and §6.1. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -42,7 +42,8 @@ static const uint8_t golden0[] = {
   0x30, 0x01, 0x00, 0x00, 0x00, 0x00, 0x00, /* type, seq 1, tx 0, remoteCount 0 */
 };
 
-/* The thesis P2P frame (facts §6): zero FCF/seq/PAN/dest, source `26 CF 00..`, F1 F1 + 3 floats. */
+/* The thesis P2P frame (docs/lps_tdoa3.md §6.1): zero FCF/seq/PAN/dest, source `26 CF 00..`,
+ * F1 F1 + 3 floats. */
 static const uint8_t p2p[] = {
   0x00, 0x00, 0x00, 0x00, 0x00,                   /* FCF, seq, PAN: all zero */
   0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, 0x00, /* dest: zero */

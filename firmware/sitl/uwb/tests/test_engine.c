@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* Tag-side TDoA engine and clock correction (lps_crtp_facts.md §4). */
+/* Tag-side TDoA engine and clock correction (docs/lps_tdoa3.md §4). */
 #include <string.h>
 
 #include "check.h"
