@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * The CRTP param subsystem (port 2) as crazyflie-firmware's param_logic.c serves cflib 0.1.34
- * with protocol version >= 11 (docs/crtp_cflib.md §4, §7): TOC v2 (channel 0), read (1: reply
+ * with protocol version >= 11 (docs/crtp_cflib.md §3, §4, §7): TOC v2 (channel 0), read (1: reply
  * [id u16, status 0, value] or [id u16, ENOENT]), write (2: the request echoed; read-only params
  * get no reply, unknown ids [id u16, ENOENT]), misc (3): set-by-name, extended type (v1/v2),
  * default value (v1/v2), persistent store/get-state/clear (this SITL has no persistent storage:
