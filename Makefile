@@ -82,9 +82,12 @@ hil: setup $(FW_BUILD_TARGETS)
 	@$(PY) -m pytest -p no:cacheprovider -q -rs tests/hil/test_$(TEST).py --dut '$(DUT)' \
 	  --record-dir '$(HIL_RECORD_DIR)' --hil-report $(PYTEST_ARGS)
 
+# mypy: every Python file (pyproject.toml), then each conftest.py alone (all are the module `conftest`).
 lint: setup $(FW_LINT_TARGETS)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
+	@for f in $$(git ls-files -co --exclude-standard -- conftest.py '*/conftest.py'); do \
+	  $(VENV)/bin/mypy --no-error-summary $$f || exit 1; done
 
 bench: setup $(FW_BENCH_TARGETS)
 	@$(PY) tests/bench/bench_emulator.py

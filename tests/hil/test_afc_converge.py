@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import pytest
 
+from hil.pytest_plugin import Bench
 
-def test_afc_converge_live(hil_bench):
+
+def test_afc_converge_live(hil_bench: Bench) -> None:
     hil_bench.check_live("afc_converge", None)
 
 
 @pytest.mark.replay
-def test_afc_converge_recorded(hil_bench):
+def test_afc_converge_recorded(hil_bench: Bench) -> None:
     hil_bench.check_recording("afc_converge")

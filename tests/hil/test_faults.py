@@ -18,6 +18,7 @@ from test_recording_crash import wait_for_exit
 
 from emulator.errors import FixtureError
 from hil import cli
+from hil.dut import CflibDut, SitlDut
 from hil.recording import Recording
 from hil.recording.writer_process import BENCH_DIED
 from hil.runner import RunOptions, run_scenario
@@ -27,9 +28,10 @@ BUDGETS = REPO / "fixtures" / "budgets"
 
 
 @pytest.mark.sitl
-def test_sitl_killed_mid_run_fails_with_the_time_and_leaves_a_valid_recording(tmp_path):
-    def kill_at_one_second(t_s, dut):
+def test_sitl_killed_mid_run_fails_with_the_time_and_leaves_a_valid_recording(tmp_path: Path) -> None:
+    def kill_at_one_second(t_s: float, dut: CflibDut) -> None:
         if t_s >= 1.0:
+            assert isinstance(dut, SitlDut)  # the runner's DUT for --dut sitl, which can be killed
             dut.kill()
 
     result = run_scenario("afc_converge", None, RunOptions(record_dir=tmp_path, report=False,
@@ -46,7 +48,7 @@ def test_sitl_killed_mid_run_fails_with_the_time_and_leaves_a_valid_recording(tm
     assert any(e.level == "ERROR" and "DUT link lost at t = 1.0" in e.message for e in recording.events())
 
 
-def _descendants(pid):
+def _descendants(pid: int) -> list[int]:
     """Every process below ``pid`` (children of any of its threads, and theirs)."""
     found = []
     for children in Path(f"/proc/{pid}/task").glob("*/children"):
@@ -56,7 +58,7 @@ def _descendants(pid):
     return found
 
 
-def _bench_at_five_seconds(tmp_path):
+def _bench_at_five_seconds(tmp_path: Path) -> subprocess.Popen[str]:
     """`hil run afc_converge` in a process group of its own, once its progress reached t = 5 s."""
     hil = shutil.which("hil", path=str(Path(sys.executable).parent))
     assert hil is not None
@@ -72,7 +74,7 @@ def _bench_at_five_seconds(tmp_path):
 
 
 @pytest.mark.sitl
-def test_bench_killed_with_sigkill_gets_its_recording_finished_by_the_writer_process(tmp_path):
+def test_bench_killed_with_sigkill_gets_its_recording_finished_by_the_writer_process(tmp_path: Path) -> None:
     bench = _bench_at_five_seconds(tmp_path)
     below = _descendants(bench.pid)  # cf-sitl and the writer process
     bench.send_signal(signal.SIGKILL)
@@ -91,7 +93,9 @@ def test_bench_killed_with_sigkill_gets_its_recording_finished_by_the_writer_pro
 
 
 @pytest.mark.sitl
-def test_bench_and_writer_killed_with_sigkill_leave_a_file_that_hil_recover_restores(tmp_path, capsys):
+def test_bench_and_writer_killed_with_sigkill_leave_a_file_that_hil_recover_restores(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     bench = _bench_at_five_seconds(tmp_path)
     below = _descendants(bench.pid)
     os.killpg(bench.pid, signal.SIGKILL)  # the whole process group: bench, cf-sitl, writer process
@@ -108,13 +112,15 @@ def test_bench_and_writer_killed_with_sigkill_leave_a_file_that_hil_recover_rest
     assert any("recovered from a truncated file" in e.message for e in recording.events())
 
 
-def _is_sitl(pid):
+def _is_sitl(pid: int) -> bool:
     with contextlib.suppress(OSError):
         return "cf-sitl" in Path(f"/proc/{pid}/cmdline").read_bytes().decode(errors="replace")
     return False
 
 
-def test_invalid_budget_file_is_refused_before_anything_starts(tmp_path, capsys):
+def test_invalid_budget_file_is_refused_before_anything_starts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     budgets = tmp_path / "budgets"
     shutil.copytree(BUDGETS, budgets)
     path = budgets / "ral_drift.toml"
@@ -128,7 +134,9 @@ def test_invalid_budget_file_is_refused_before_anything_starts(tmp_path, capsys)
     assert not records.exists()
 
 
-def test_invalid_scenario_and_formation_are_refused_before_anything_starts(tmp_path, capsys):
+def test_invalid_scenario_and_formation_are_refused_before_anything_starts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     source = (REPO / "fixtures" / "scenarios" / "afc_converge.toml").read_text()
     records = tmp_path / "records"
     bad_field = tmp_path / "bad_mode.toml"

@@ -20,7 +20,7 @@ GOLDEN = Path(__file__).resolve().parents[2] / "recordings" / "golden_afc_conver
 
 
 @pytest.mark.replay
-def test_golden_recording_regenerates_the_injected_frames():
+def test_golden_recording_regenerates_the_injected_frames() -> None:
     if not GOLDEN.exists():
         pytest.fail(f"{GOLDEN.name} is missing: run `make record`")
     rec = Recording.open(GOLDEN)

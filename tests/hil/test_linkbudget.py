@@ -13,12 +13,12 @@ from hil import linkbudget as lb
 
 
 @pytest.mark.parametrize(("anchors", "packets"), [(4, 2), (6, 3), (8, 3), (9, 4)])
-def test_packets_per_anchor_frame(anchors, packets):
+def test_packets_per_anchor_frame(anchors: int, packets: int) -> None:
     """LINK_FRAMES.md §7 (form 3): 8 anchors take 3 packets per frame, 9 (8 entries) take 4."""
     assert lb.anchor_packets(anchors) == packets
 
 
-def test_the_spec_table_eight_anchors_four_neighbours():
+def test_the_spec_table_eight_anchors_four_neighbours() -> None:
     sc = load_scenario("ral_drift", "with_ral")
     sc = dataclasses.replace(sc, p2p=P2pSpec("rate", 50.0, 0.002))
     need = lb.needed(sc, "radio://0/80/2M", None, log_hz=0.0, dut_tx_hz=0.0)
@@ -26,7 +26,7 @@ def test_the_spec_table_eight_anchors_four_neighbours():
     assert need.down == pytest.approx(1400.0)
 
 
-def test_the_spec_table_four_anchors_three_neighbours():
+def test_the_spec_table_four_anchors_three_neighbours() -> None:
     sc = load_scenario("afc_converge")
     sc = dataclasses.replace(sc, anchors=load_anchor_layout("cage4"), p2p=P2pSpec("rate", 50.0, 0.002))
     need = lb.needed(sc, "radio://0/80/2M", None, log_hz=0.0, dut_tx_hz=0.0)
@@ -34,7 +34,7 @@ def test_the_spec_table_four_anchors_three_neighbours():
     assert need.down == pytest.approx(550.0)
 
 
-def test_a_scenario_that_cannot_fit_the_radio_is_refused_with_the_numbers():
+def test_a_scenario_that_cannot_fit_the_radio_is_refused_with_the_numbers() -> None:
     sc = load_scenario("ral_drift", "with_ral")
     need = lb.needed(sc, "radio://0/80/2M", None, log_hz=110.0, dut_tx_hz=100.0)
     assert need.fits is False
@@ -45,7 +45,7 @@ def test_a_scenario_that_cannot_fit_the_radio_is_refused_with_the_numbers():
     lb.check(over_udp)
 
 
-def test_a_link_without_a_figure_is_not_judged():
+def test_a_link_without_a_figure_is_not_judged() -> None:
     sc = load_scenario("afc_converge")
     need = lb.needed(sc, "serial:///dev/ttyUSB0", None, log_hz=110.0, dut_tx_hz=100.0)
     assert need.fits is None

@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import pytest
 
+from hil.pytest_plugin import Bench
+
 VARIANTS = ("p1", "p2", "p3", "p4")
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_lps_static_live(hil_bench, variant):
+def test_lps_static_live(hil_bench: Bench, variant: str) -> None:
     result = hil_bench.check_live("lps_static", variant)
     # stationary: formation control never engages, so the plant never leaves the start
     assert result.results[0].budget.name == "lps_static.position_rmse"
@@ -18,5 +20,5 @@ def test_lps_static_live(hil_bench, variant):
 
 @pytest.mark.replay
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_lps_static_recorded(hil_bench, variant):
+def test_lps_static_recorded(hil_bench: Bench, variant: str) -> None:
     hil_bench.check_recording(f"lps_static_{variant}")

@@ -8,15 +8,17 @@ from __future__ import annotations
 
 import pytest
 
+from hil.pytest_plugin import Bench
+
 VARIANTS = ("with_ral", "without_ral")
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_ral_drift_live(hil_bench, variant):
+def test_ral_drift_live(hil_bench: Bench, variant: str) -> None:
     hil_bench.check_live("ral_drift", variant)
 
 
 @pytest.mark.replay
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_ral_drift_recorded(hil_bench, variant):
+def test_ral_drift_recorded(hil_bench: Bench, variant: str) -> None:
     hil_bench.check_recording(f"ral_drift_{variant}")

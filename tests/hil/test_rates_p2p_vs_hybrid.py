@@ -7,15 +7,17 @@ from __future__ import annotations
 
 import pytest
 
+from hil.pytest_plugin import Bench
+
 VARIANTS = ("n1_hybrid", "n2_p2p", "n2_hybrid", "n4_p2p", "n4_hybrid")
 
 
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_rates_live(hil_bench, variant):
+def test_rates_live(hil_bench: Bench, variant: str) -> None:
     hil_bench.check_live("rates_p2p_vs_hybrid", variant)
 
 
 @pytest.mark.replay
 @pytest.mark.parametrize("variant", VARIANTS)
-def test_rates_recorded(hil_bench, variant):
+def test_rates_recorded(hil_bench: Bench, variant: str) -> None:
     hil_bench.check_recording(f"rates_p2p_vs_hybrid_{variant}")

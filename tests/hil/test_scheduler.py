@@ -5,45 +5,51 @@ at wall-clock time and measuring its own jitter."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import pytest
 
 from emulator.scenario import load_scenario
 from emulator.world import World
+from hil.dut import CflibDut
 from hil.link import frames as lf
-from hil.scheduler import LockstepScheduler, RealtimeScheduler
+from hil.scheduler import LockstepScheduler, RealtimeScheduler, Window
 
 pytestmark = pytest.mark.sitl
 WINDOW_S = 0.01
 
 
-def windows(scheduler, world, seconds):
+def windows(scheduler: LockstepScheduler | RealtimeScheduler, world: World, seconds: float) -> list[Window]:
     out = []
     for k in range(1, round(seconds / WINDOW_S) + 1):
         out.append(scheduler.window(k * WINDOW_S, world.advance(k * WINDOW_S)))
     return out
 
 
-def test_lockstep_windows_are_acknowledged_with_matching_counters(sitl_dut):
+def test_lockstep_windows_are_acknowledged_with_matching_counters(sitl_dut: CflibDut) -> None:
     world = World(load_scenario("lps_static", "p1"), seed=1)
     scheduler = LockstepScheduler(sitl_dut.link, sitl_dut.alive)
     scheduler.start()
     done = windows(scheduler, world, 1.0)
     assert all(w.ack is not None and not w.problems for w in done)
     last = done[-1].ack
+    assert last is not None
     assert last.t_us == scheduler.dut_us(1.0)
     assert last.frames == scheduler._sent > 300
     assert scheduler.health.windows == 100 and scheduler.health.acks_lost == 0
 
 
-def test_a_lost_fragment_is_reported_and_the_frame_not_counted(sitl_dut, monkeypatch):
+def test_a_lost_fragment_is_reported_and_the_frame_not_counted(
+    sitl_dut: CflibDut, monkeypatch: pytest.MonkeyPatch
+) -> None:
     world = World(load_scenario("lps_static", "p1"), seed=1)
     scheduler = LockstepScheduler(sitl_dut.link, sitl_dut.alive)
     scheduler.start()
     link = sitl_dut.link
     send = link.send_packets
-    dropped = []
+    dropped: list[bytes] = []
 
-    def lossy(packets):
+    def lossy(packets: Sequence[bytes]) -> None:
         if len(packets) > 1 and not dropped:
             dropped.append(packets[1])
             packets = [packets[0], *packets[2:]]
@@ -57,7 +63,7 @@ def test_a_lost_fragment_is_reported_and_the_frame_not_counted(sitl_dut, monkeyp
     assert any("the DUT accepted" in p for p in problems), problems
 
 
-def test_reordered_packets_are_reported_stale(sitl_dut):
+def test_reordered_packets_are_reported_stale(sitl_dut: CflibDut) -> None:
     scheduler = LockstepScheduler(sitl_dut.link, sitl_dut.alive)
     scheduler.start()
     frame = bytes.fromhex("0000000000000000000000000017cf000000000000f1f10000803f0000004000004040")
@@ -69,7 +75,7 @@ def test_reordered_packets_are_reported_stale(sitl_dut):
     assert window.ack is not None
 
 
-def test_realtime_scheduler_sends_on_the_wall_clock_and_measures_its_jitter(sitl_dut):
+def test_realtime_scheduler_sends_on_the_wall_clock_and_measures_its_jitter(sitl_dut: CflibDut) -> None:
     world = World(load_scenario("lps_static", "p1"), seed=1)
     scheduler = RealtimeScheduler(sitl_dut.link, sitl_dut.alive, jitter_limit_us=1e9)
     scheduler.start()

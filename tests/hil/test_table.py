@@ -23,7 +23,7 @@ def golden_bytes() -> bytes:
     return bytes.fromhex(" ".join(re.findall(r"\b[0-9a-f]{2}\b", block)))
 
 
-def test_golden_vector_of_the_spec():
+def test_golden_vector_of_the_spec() -> None:
     v = np.array([1.0, -1.0, 1.0, -1.0])
     square = Formation(
         name="golden", d=2, ids=(0x18, 0x19, 0x20, 0x26), leaders=(0, 1, 3),
@@ -37,7 +37,7 @@ def test_golden_vector_of_the_spec():
     assert struct.unpack_from("<I", blob, len(blob) - 4)[0] == 0xB367E45D
 
 
-def test_five_drone_table_layout():
+def test_five_drone_table_layout() -> None:
     five = load_formation("five")
     blob = encode_table(five)
     n, d, leaders = 5, 2, 3
@@ -50,7 +50,7 @@ def test_five_drone_table_layout():
     assert struct.unpack_from("<I", blob, len(blob) - 4)[0] == zlib.crc32(blob[:-4])
 
 
-def test_leader_targets_are_written_in_increasing_agent_index():
+def test_leader_targets_are_written_in_increasing_agent_index() -> None:
     five = load_formation("five")
     reordered = Formation(name="r", d=2, ids=five.ids, leaders=(2, 0, 1), nominal=five.nominal,
                           leader_targets=five.leader_targets[[2, 0, 1]], weights=five.weights,
@@ -58,7 +58,7 @@ def test_leader_targets_are_written_in_increasing_agent_index():
     assert encode_table(reordered) == encode_table(five)
 
 
-def test_more_agents_than_the_firmware_holds_are_refused():
+def test_more_agents_than_the_firmware_holds_are_refused() -> None:
     n = 17
     nominal = np.column_stack([np.arange(n, dtype=float), np.arange(n, dtype=float) ** 2])
     big = Formation(name="big", d=2, ids=tuple(range(1, n + 1)), leaders=(0, 1, 2), nominal=nominal,
