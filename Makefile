@@ -82,7 +82,7 @@ hil: setup $(FW_BUILD_TARGETS)
 	@$(PY) -m pytest -p no:cacheprovider -q -rs tests/hil/test_$(TEST).py --dut '$(DUT)' \
 	  --record-dir '$(HIL_RECORD_DIR)' --hil-report $(PYTEST_ARGS)
 
-# mypy: every Python file (pyproject.toml), then each conftest.py alone (all are the module `conftest`).
+# mypy: every Python file (pyproject.toml), then each conftest.py alone (outside a package each is `conftest`).
 lint: setup $(FW_LINT_TARGETS)
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/mypy
