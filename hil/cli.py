@@ -4,26 +4,45 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from collections.abc import Sequence
 from pathlib import Path
 
 from emulator.errors import FixtureError
 from emulator.scenario import load_scenario
-from hil.budgets.evaluate import evaluate
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budget_dir
 from hil.budgets.table import format_table
-from hil.dut import DutError
-from hil.linkbudget import LinkBudgetError
+from hil.dut.base import DutError
+from hil.dut.registry import NONE, SITL, resolve
+from hil.dut.replay import ReplayDut
+from hil.dut.world_only import run_world_only
+from hil.link.capacity import LinkCapacityError
+from hil.link.formation_table import TableError
 from hil.profile import MEASURE_S, PIL_SHIFT, WARMUP_S, ProfileError, ProfileOptions, run_profile
-from hil.progress import progress
-from hil.recording import Recording, RecordingError, install_sigterm_handler
+from hil.recording import RecordingError, install_sigterm_handler
 from hil.recording.recover import recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
-from hil.runner import RunOptions, prepare, run_scenario, summary
-from hil.table import TableError
-from hil.world_only import run_world_only
+from hil.runner import RunOptions, judged_runs, prepare, run_scenario, summary
+
+PROGRESS_PERIOD_S = 5.0
+"""Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
+
+
+def progress(t: float, total: float) -> None:
+    """The progress the commands show on stderr while a run (or a sweep of runs) goes on: a bar on
+    a terminal, else a line every PROGRESS_PERIOD_S."""
+    if sys.stderr.isatty():
+        width = 30
+        done = int(width * t / total)
+        sys.stderr.write(f"\r  [{'#' * done}{'.' * (width - done)}] {t:6.1f} / {total:g} s")
+        if t >= total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+    elif math.isclose(t % PROGRESS_PERIOD_S, 0.0, abs_tol=1e-6) or t >= total:
+        sys.stderr.write(f"  t = {t:g} / {total:g} s\n")
+        sys.stderr.flush()
 
 
 def _variants(scenario: str, variant: str | None) -> list[str | None]:
@@ -33,7 +52,7 @@ def _variants(scenario: str, variant: str | None) -> list[str | None]:
 
 def _cmd_run(args: argparse.Namespace) -> int:
     variants = _variants(args.scenario, args.variant)
-    if args.dut == "none":
+    if resolve(args.dut) is NONE:
         print("DUT: none. The emulated world (anchors, neighbours, channel) runs alone; no budget is "
               "evaluated.")
         for variant in variants:
@@ -67,9 +86,7 @@ DUT transmissions, setpoints), which tests/hil/test_golden_recordings.py regener
 
 def _cmd_record(args: argparse.Namespace) -> int:
     out, work = Path(args.out), Path(args.work)
-    scenario_dir = Path(DEFAULT_BUDGET_DIR).parent / "scenarios"
-    judged = (p.stem for p in Path(DEFAULT_BUDGET_DIR).glob("*.toml") if (scenario_dir / p.name).exists())
-    scenarios = args.scenarios or sorted(judged)
+    scenarios = args.scenarios or list(judged_runs())
     runs = [(name, variant) for name in scenarios for variant in _variants(name, None)]
     for name, variant in runs:
         prepare(name, variant, DEFAULT_BUDGET_DIR)
@@ -86,7 +103,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
         topics = (f"/truth/{load_scenario(name, variant).dut.name}", *RECORD_TOPICS)
         start = TRIM_START_S.get(name, 0.0)
         written = [trim(result.path, out / result.path.name, start_s=start, topics=topics, overwrite=True)]
-        if (name, variant) == GOLDEN[:2] and args.dut == "sitl":  # the golden test re-runs a lockstep run
+        if (name, variant) == GOLDEN[:2] and resolve(args.dut) is SITL:  # the golden test re-runs a SITL run
             golden = out / f"golden_{result.path.name}"
             written.append(trim(result.path, golden, end_s=GOLDEN[2], overwrite=True))
         for kept in written:
@@ -114,7 +131,7 @@ def _cmd_budgets(args: argparse.Namespace) -> int:
     budgets = load_budget_dir(args.budget_dir)
     worst = 0
     for path in args.recordings:
-        results = evaluate(Recording.open(path), budgets)
+        results = ReplayDut(Path(path)).judge(budgets)
         print(f"{path}:")
         print(format_table(results))
         if any(r.verdict != "PASS" for r in results):
@@ -197,7 +214,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return int(args.func(args))
-    except (FixtureError, RecordingError, TableError, LinkBudgetError, DutError, OSError) as error:
+    except (FixtureError, RecordingError, TableError, LinkCapacityError, DutError, OSError) as error:
         print(f"hil {args.command}: {error}", file=sys.stderr)
         return 2
 

@@ -1,13 +1,16 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The bench's pytest plugin (loaded by the root ``conftest.py``).
 
-Options: ``--dut`` (``sitl`` by default, a cflib URI, or ``replay:<file.mcap>``), ``--record-dir``
-(``out/recordings``), ``--seed`` (override every scenario's seed).
+Options: ``--dut`` (``sitl`` by default, any kind of :mod:`hil.dut.registry`: a cflib URI,
+``replay:<file.mcap>``, ``none``), ``--record-dir`` (``out/recordings``), ``--seed`` (override
+every scenario's seed), ``--hil-report`` (each live run's report beside its recording),
+``--scenario`` (only that scenario's runs in the scenario tests, ``make hil TEST=<name>``).
 
 Markers say what a test needs: ``sitl`` (a cf-sitl process the bench owns), ``hardware`` (a real
 Crazyflie), ``replay`` (judges recordings: always possible). A test whose needs the chosen DUT
 lacks is SKIPPED with the reason shown, never deselected silently. Scenario tests use the
 ``hil_bench`` fixture; ``hil_bench.run`` skips (with the reason) when the DUT runs no firmware.
+:func:`scenario_runs` gives them what to run: every scenario variant a budget judges.
 
 Provenance goes to JUnit as testsuite properties (dut, seed, bench version, git revision) and, per
 run, as test properties (recording, firmware, real-time factor).
@@ -23,12 +26,13 @@ from typing import Any
 
 import pytest
 
-from hil.budgets.evaluate import BudgetResult, evaluate
+from hil.budgets.evaluate import BudgetResult
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budget_dir
 from hil.budgets.table import failure_lines, format_table
-from hil.dut.base import REPLAY_PREFIX, DutError, spec_features
-from hil.recording import Recording
-from hil.runner import RunOptions, RunResult, run_scenario
+from hil.dut.base import DutError, DutKind
+from hil.dut.registry import replay_path, resolve
+from hil.dut.replay import ReplayDut
+from hil.runner import RunOptions, RunResult, judged_runs, run_scenario
 
 REPO = Path(__file__).resolve().parents[1]
 RECORDINGS = REPO / "recordings"
@@ -41,25 +45,39 @@ MARKERS = {
 
 def pytest_addoption(parser: pytest.Parser) -> None:
     group = parser.getgroup("hil", "HIL bench")
-    group.addoption("--dut", default="sitl", help="sitl (default), a cflib URI, or replay:<file.mcap>")
+    group.addoption("--dut", default="sitl", help="sitl (default), a cflib URI, replay:<file.mcap> or none")
     group.addoption("--record-dir", default="out/recordings", help="where live runs are recorded")
     group.addoption("--seed", type=int, default=None, help="override every scenario's seed")
     group.addoption("--hil-report", action="store_true",
                     help="write each live run's report (PNG plots, RMSE tables) next to its recording")
+    group.addoption("--scenario", help="run only this scenario's runs in the scenario tests "
+                                       "(a name of fixtures/scenarios/*.toml that budgets judge)")
 
 
 def pytest_configure(config: pytest.Config) -> None:
     for name, (_, needs) in MARKERS.items():
         config.addinivalue_line("markers", f"{name}: {needs}")
     try:
-        spec_features(config.getoption("--dut"))
+        replay_path(config.getoption("--dut"))
     except DutError as error:
         raise pytest.UsageError(str(error)) from None
+    scenario = config.getoption("--scenario")
+    if scenario is not None and scenario not in judged_runs():
+        raise pytest.UsageError(f"--scenario {scenario}: no such scenario with budgets; it is one of: "
+                                + " ".join(judged_runs()))
+
+
+def scenario_runs(config: pytest.Config) -> list[tuple[str, str | None]]:
+    """(scenario, variant) of every run the scenario tests make: each variant a budget judges, of
+    the ``--scenario`` given or of every scenario."""
+    chosen = config.getoption("--scenario")
+    return [(name, variant) for name, variants in judged_runs().items() if chosen in (None, name)
+            for variant in variants]
 
 
 def pytest_runtest_setup(item: pytest.Item) -> None:
     spec = item.config.getoption("--dut")
-    features = spec_features(spec)
+    features = resolve(spec).features
     for marker in item.iter_markers():
         need = MARKERS.get(marker.name)
         if need is not None and need[0] not in features and marker.name != "replay":
@@ -114,6 +132,7 @@ class Bench:
     """What a scenario test uses: live runs through ``--dut`` and recordings to re-judge."""
 
     spec: str
+    kind: DutKind
     record_dir: Path
     seed: int | None
     report: bool
@@ -123,7 +142,7 @@ class Bench:
 
     def run(self, scenario: str, variant: str | None) -> RunResult:
         """Run a scenario variant live (skips if the DUT runs no firmware); fails on a lost link."""
-        if "live" not in spec_features(self.spec):
+        if "live" not in self.kind.features:
             pytest.skip(f"--dut {self.spec} runs no firmware: a live scenario needs sitl or a cflib URI")
         result = run_scenario(scenario, variant, RunOptions(dut=self.spec, record_dir=self.record_dir,
                                                             seed=self.seed, report=self.report))
@@ -145,8 +164,8 @@ class Bench:
 
     def recording(self, name: str) -> Path:
         """``--dut replay:<file>`` if given and its name matches, else ``recordings/<name>.mcap``."""
-        if self.spec.startswith(REPLAY_PREFIX):
-            given = Path(self.spec[len(REPLAY_PREFIX):])
+        given = replay_path(self.spec)
+        if given is not None:
             if given.stem != name:
                 pytest.skip(f"--dut {self.spec} is not the recording {name}.mcap")
             return given
@@ -158,7 +177,7 @@ class Bench:
     def check_recording(self, name: str) -> list[BudgetResult]:
         """Judge a recording with the budgets (the replay DUT)."""
         path = self.recording(name)
-        results = evaluate(Recording.open(path), load_budget_dir(DEFAULT_BUDGET_DIR))
+        results = ReplayDut(path).judge(load_budget_dir(DEFAULT_BUDGET_DIR))
         judge(results, f"replay:{path.name}", self.judged)
         return results
 
@@ -166,6 +185,7 @@ class Bench:
 @pytest.fixture
 def hil_bench(pytestconfig: pytest.Config, request: pytest.FixtureRequest) -> Bench:
     judged = pytestconfig.stash.setdefault(JUDGED, [])
-    return Bench(pytestconfig.getoption("--dut"), Path(pytestconfig.getoption("--record-dir")),
+    spec = pytestconfig.getoption("--dut")
+    return Bench(spec, resolve(spec), Path(pytestconfig.getoption("--record-dir")),
                  pytestconfig.getoption("--seed"), pytestconfig.getoption("--hil-report"),
                  request.node.user_properties, judged)

@@ -4,11 +4,11 @@
 Order (nothing starts before every input is valid):
 
 1. load the scenario and every budget file (a bad file raises FixtureError naming file and
-   field), encode the formation table, check the link budget;
+   field), encode the formation table, resolve the DUT's kind (:mod:`hil.dut.registry`), check
+   that the run fits the kind's link (:mod:`hil.link.capacity`);
 2. start the DUT (cf-sitl, or connect a Crazyflie) and open the recording;
-3. HELLO (lockstep on SITL), formation-table upload, params (fc.mode, fc.posSource,
-   fc.p2pTxRate, fc.missingTimeout, fc.missingDrone, kalman.initial*, fc.formationControl),
-   log blocks;
+3. configure the DUT (:mod:`hil.dut.configure`): HELLO (lockstep on SITL), formation-table upload,
+   params, log blocks;
 4. the loop, one window at a time: ``world.advance`` -> UWB_RX (+ IDEAL_POS) -> ADVANCE -> ACK;
    SETPOINT -> plant, UWB_TX -> ``world.inject_tx``, log samples, truth at 100 Hz, scenario
    events and fc.missingDrone at ``dut.missing_from_s`` on /events, bench health;
@@ -36,32 +36,32 @@ from pathlib import Path
 from emulator.errors import FixtureError
 from emulator.scenario import Scenario, load_scenario
 from emulator.world import World, WorldStats
-from hil import linkbudget
 from hil.budgets.evaluate import BudgetResult, evaluate, record_results
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, Budget, applicable, load_budget_dir
 from hil.budgets.table import failure_lines, format_table
-from hil.dut import CflibDut, DutLinkLostError, live_dut, spec_features
+from hil.dut.base import Dut, DutLinkLostError, DutSetup, LogBlocks
+from hil.dut.registry import live_kind
+from hil.link import capacity
 from hil.link import frames as lf
+from hil.link.formation_table import encode_table
 from hil.plant import Plant
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import part_path
 from hil.report.build import build_report
 from hil.scheduler import LockstepScheduler, RealtimeScheduler, Window
-from hil.table import encode_table
 
 WINDOW_S = 0.01
 """Lockstep window (virtual time advanced per ADVANCE)."""
 TRUTH_PERIOD_S = 0.01
 """Truth of every agent is recorded at 100 Hz."""
 HEALTH_PERIOD_S = 1.0
-LOG_BLOCKS: Mapping[str, tuple[int, tuple[str, ...]]] = {
+LOG_BLOCKS: LogBlocks = {
     "fc": (100, ("fc.controlRate", "fc.P2PRate", "fc.lawRuns", "fc.p2pRx", "fc.latCount", "fc.latP99")),
     "state": (10, ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "fc.rxRate", "fc.spSeq",
                    "fc.spStatus", "fc.ralStatus")),
 }
 """Log blocks: (period ms, variables); each fits one CRTP log packet, variables judged together
 share a block. The rates are 500 ms statsCnt averages, so 100 ms samples them finely enough."""
-NO_MISSING = 255
 
 
 @dataclass(frozen=True)
@@ -73,11 +73,11 @@ class RunOptions:
     window_s: float = WINDOW_S
     report: bool = True
     progress: Callable[[float, float], None] | None = None
-    on_window: Callable[[float, CflibDut], None] | None = None
+    on_window: Callable[[float, Dut], None] | None = None
     """Called after each window with its end time and the DUT (fault injection in tests)."""
     on_world: Callable[[float, World], None] | None = None
     """Called after each window with its end time and the emulated world (e.g. to read its stats)."""
-    extra_log_blocks: Mapping[str, tuple[int, tuple[str, ...]]] = field(default_factory=dict)
+    extra_log_blocks: LogBlocks = field(default_factory=dict)
     """Log blocks started besides LOG_BLOCKS (same form; each fits one CRTP log packet, 26 bytes)."""
     duration_s: float | None = None
     """Virtual seconds to run instead of the scenario's duration_s (no scenario event may lie beyond)."""
@@ -105,7 +105,7 @@ class RunResult:
 
     @property
     def label(self) -> str:
-        return self.scenario + (f"/{self.variant}" if self.variant else "")
+        return run_label(self.scenario, self.variant)
 
     @property
     def real_time_factor(self) -> float:
@@ -116,11 +116,35 @@ class RunResult:
         return failure_lines(self.results)
 
 
-def recording_name(scenario: Scenario) -> str:
-    return scenario.name + (f"_{scenario.variant}" if scenario.variant else "")
+SCENARIO_DIR = DEFAULT_BUDGET_DIR.parent / "scenarios"
+"""The repository's scenarios (fixtures/scenarios)."""
 
 
-def _log_blocks(options: RunOptions) -> dict[str, tuple[int, tuple[str, ...]]]:
+def judged_runs(budget_dir: Path = DEFAULT_BUDGET_DIR) -> dict[str, list[str | None]]:
+    """The scenario variants some budget of ``budget_dir`` judges, by scenario name (every
+    ``fixtures/scenarios/*.toml`` in name order; None is a scenario without variants). A scenario
+    no budget judges, such as the profile's sweep, is left out."""
+    budgets = load_budget_dir(budget_dir)
+    judged: dict[str, list[str | None]] = {}
+    for path in sorted(SCENARIO_DIR.glob("*.toml")):
+        variants: list[str | None] = [*load_scenario(path.stem).variants] or [None]
+        runs = [v for v in variants if applicable(budgets, path.stem, v or "base")]
+        if runs:
+            judged[path.stem] = runs
+    return judged
+
+
+def run_label(scenario: str, variant: str | None) -> str:
+    """``<scenario>`` or ``<scenario>/<variant>``: a run in tables, summaries and test ids."""
+    return scenario + (f"/{variant}" if variant else "")
+
+
+def recording_name(scenario: str, variant: str | None) -> str:
+    """The recording's file name without ``.mcap``: ``<scenario>`` or ``<scenario>_<variant>``."""
+    return scenario + (f"_{variant}" if variant else "")
+
+
+def _log_blocks(options: RunOptions) -> LogBlocks:
     """LOG_BLOCKS and the options' extra blocks (a name may not be used twice)."""
     clash = sorted(set(LOG_BLOCKS) & set(options.extra_log_blocks))
     if clash:
@@ -172,7 +196,7 @@ def _ns(t_s: float) -> int:
 class _Loop:
     """State of one closed loop."""
 
-    def __init__(self, scenario: Scenario, dut: CflibDut, rec: _Recording, options: RunOptions) -> None:
+    def __init__(self, scenario: Scenario, dut: Dut, rec: _Recording, options: RunOptions) -> None:
         self.scenario = scenario
         self.dut = dut
         self.rec = rec
@@ -195,42 +219,16 @@ class _Loop:
 
     # -- set-up ------------------------------------------------------------------------------------
     def configure(self, blob: bytes) -> None:
-        sc, dut = self.scenario, self.dut
-        hello = self.scheduler.start()
-        if hello.radio_id != sc.dut.radio_id:
-            raise DutLinkLostError(0.0, f"the DUT's radio id is 0x{hello.radio_id:02x}, the scenario's DUT "
-                                        f"is {sc.dut.name}")
-        result = self.scheduler.table(blob)
-        if result.status != 0:
-            raise DutLinkLostError(0.0, f"the DUT rejected the formation table (status {result.status})")
-        tx_rate = sc.p2p.rate_hz if sc.p2p.policy == "rate" else 0.0
-        params: list[tuple[str, float]] = [
-            ("fc.mode", 0 if sc.dut.mode == "p2p" else 1),
-            ("fc.posSource", 0 if sc.dut.positioning == "uwb" else 1),
-            ("fc.p2pTxRate", round(tx_rate)),
-            ("fc.missingTimeout", round(sc.dut.missing_timeout_s * 1000) if sc.dut.ral else 0),
-            ("fc.missingDrone", NO_MISSING),
-            ("kalman.initialX", sc.dut.start[0]),
-            ("kalman.initialY", sc.dut.start[1]),
-            ("kalman.initialZ", sc.dut.start[2]),
-            ("kalman.resetEstimation", 1),
-            ("fc.formationControl", 1),
-        ]
-        for name, value in params:
-            dut.set_param(name, value)
-        for block, (period_ms, wanted) in _log_blocks(self.options).items():
-            have = [v for v in wanted if dut.has_log(v)]
-            lacking = [v for v in wanted if v not in have]
-            if lacking:
-                note = (f"the DUT has no log variable {', '.join(lacking)}: "
-                        "budgets needing it are INCONCLUSIVE")
-                self.notes.append(note)
-                self.rec.put(self.rec.recorder.event, 0, "bench", note, "WARNING")
-            dut.start_log(block, period_ms, have, self._on_log)
-        info = dut.info
+        """Configure the DUT for the scenario through the scheduler; record what was done."""
+        blocks = _log_blocks(self.options)
+        done = self.dut.configure(self.scheduler, self.scenario, blob, blocks, self._on_log)
+        for note in done.notes:
+            self.notes.append(note)
+            self.rec.put(self.rec.recorder.event, 0, "bench", note, "WARNING")
+        info = self.dut.info
         self.rec.put(self.rec.recorder.event, 0, "bench",
                      f"DUT {info.kind} {info.uri}: {info.firmware}; table {len(blob)} B accepted; "
-                     + ", ".join(f"{n} = {v:g}" for n, v in params))
+                     + ", ".join(f"{n} = {v:g}" for n, v in done.params))
 
     def _on_log(self, block: str, dut_ms: int, values: Mapping[str, float]) -> None:
         with self._samples_lock:
@@ -339,7 +337,7 @@ class _Loop:
                      note=note or f"link problems {h.problems}; DUT frames injected late {late}")
 
 
-def _provenance(scenario: Scenario, seed: int, dut: CflibDut) -> dict[str, str]:
+def _provenance(scenario: Scenario, seed: int, dut: Dut) -> dict[str, str]:
     info = dut.info
     return {
         "scenario": scenario.name,
@@ -375,19 +373,21 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
     """Run one variant of a scenario through the live DUT of ``options.dut``."""
     scenario, budgets, blob = prepare(name, variant, options.budget_dir)
     scenario = _with_duration(scenario, options.duration_s)
+    kind = live_kind(options.dut)
     blocks = _log_blocks(options)
     seed = scenario.seed if options.seed is None else options.seed
-    dut_tx_hz = scenario.p2p.rate_hz if scenario.p2p.policy == "rate" else linkbudget.THESIS_P2P_HZ
-    lockstep = "lockstep" in spec_features(options.dut)
+    dut_tx_hz = scenario.p2p.rate_hz if scenario.p2p.policy == "rate" else capacity.THESIS_P2P_HZ
+    lockstep = "lockstep" in kind.features
     log_hz = sum(1000.0 / period for period, _ in blocks.values())
-    need = linkbudget.needed(scenario, options.dut, options.window_s if lockstep else None, log_hz, dut_tx_hz)
-    linkbudget.check(need)
+    need = capacity.needed(scenario, kind.link, options.window_s if lockstep else None, log_hz, dut_tx_hz)
+    capacity.check(need)
     options.record_dir.mkdir(parents=True, exist_ok=True)
-    path = options.record_dir / f"{recording_name(scenario)}.mcap"
+    path = options.record_dir / f"{recording_name(scenario.name, scenario.variant)}.mcap"
     failure: str | None = None
     results: list[BudgetResult] = []
     started = time.perf_counter()
-    with live_dut(options.dut, scenario.dut.radio_id, seed, options.record_dir / ".cflib-cache") as dut:
+    setup = DutSetup(scenario.dut.radio_id, seed, options.record_dir / ".cflib-cache")
+    with kind.open(options.dut, setup) as dut:
         clock = RunClock.start("virtual" if lockstep else "host")
         with Recorder(path, _provenance(scenario, seed, dut), clock, overwrite=True) as recorder:
             rec = _Recording(recorder)
@@ -436,5 +436,5 @@ def summary(result: RunResult) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["LOG_BLOCKS", "WINDOW_S", "RunOptions", "RunResult", "prepare", "recording_name", "run_scenario",
-           "summary"]
+__all__ = ["LOG_BLOCKS", "SCENARIO_DIR", "WINDOW_S", "RunOptions", "RunResult", "judged_runs", "prepare",
+           "recording_name", "run_label", "run_scenario", "summary"]

@@ -9,17 +9,29 @@ from __future__ import annotations
 
 import math
 import threading
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from types import TracebackType
-from typing import Any
+from typing import Any, Self
 
 import cflib.crtp
 from cflib.crazyflie import Crazyflie
 from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
-from hil.dut.base import DutError, DutInfo, spec_features
+from emulator.scenario import Scenario
+from hil.dut import configure
+from hil.dut.base import (
+    Configuration,
+    DutError,
+    DutInfo,
+    DutKind,
+    DutSetup,
+    LiveKind,
+    LogBlocks,
+    LogCallback,
+    Session,
+)
 from hil.link.cflib_transport import AppLink
 
 CONNECT_TIMEOUT_S = 20.0
@@ -27,14 +39,13 @@ PARAM_TIMEOUT_S = 5.0
 FIRMWARE_PARAMS = ("firmware.revision0", "firmware.revision1", "firmware.modified")
 """The stock Crazyflie firmware's build id params."""
 
-LogCallback = Callable[[str, int, Mapping[str, float]], None]
-"""(block name, DUT timestamp ms, {"group.name": value})."""
-
 
 class CflibDut:
-    """A DUT reached through cflib. Use as a context manager: entering connects."""
+    """A DUT reached through cflib (any :class:`~hil.dut.base.Dut`'s kind with a cflib URI). Use
+    as a context manager: entering connects."""
 
-    def __init__(self, uri: str, cache_dir: Path) -> None:
+    def __init__(self, kind: DutKind, uri: str, cache_dir: Path) -> None:
+        self.kind = kind
         self.uri = uri
         self._cache_dir = cache_dir
         self._scf: SyncCrazyflie | None = None
@@ -42,7 +53,12 @@ class CflibDut:
         self._logs: list[LogConfig] = []
 
     # -- life cycle ------------------------------------------------------------------------------
-    def __enter__(self) -> CflibDut:
+    @classmethod
+    def open(cls, kind: LiveKind, spec: str, setup: DutSetup) -> CflibDut:
+        """The factory of the cflib URI kinds: the spec is the URI."""
+        return cls(kind, spec, setup.cache_dir)
+
+    def __enter__(self) -> Self:
         try:
             self.start()
             self.connect()
@@ -120,8 +136,12 @@ class CflibDut:
 
     @property
     def info(self) -> DutInfo:
-        kind = "udp" if self.uri.startswith("udp://") else "crazyflie"
-        return DutInfo(kind, self.uri, self.firmware(), spec_features(self.uri))
+        return DutInfo(self.kind.provenance, self.uri, self.firmware(), self.kind.features)
+
+    def configure(self, session: Session, scenario: Scenario, table: bytes, blocks: LogBlocks,
+                  on_log: LogCallback) -> Configuration:
+        """HELLO, table, params, log blocks (:func:`hil.dut.configure.configure`)."""
+        return configure.configure(self, session, scenario, table, blocks, on_log)
 
     def firmware(self) -> str:
         """The stock firmware's revision params, as the Crazyflie reports them."""
@@ -189,4 +209,4 @@ class CflibDut:
         self._logs.append(config)
 
 
-__all__ = ["CONNECT_TIMEOUT_S", "CflibDut", "LogCallback"]
+__all__ = ["CONNECT_TIMEOUT_S", "CflibDut"]

@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 from typing import IO
 
-from hil.dut.base import DutError, DutInfo, spec_features
+from hil.dut.base import DutError, DutInfo, DutKind, DutSetup, LiveKind
 from hil.dut.cflib_dut import CflibDut
 
 REPO = Path(__file__).resolve().parents[2]
@@ -48,13 +48,18 @@ def build_id(binary: Path) -> str:
 class SitlDut(CflibDut):
     """cf-sitl as the DUT, with the radio id of the scenario's DUT agent."""
 
-    def __init__(self, radio_id: int, seed: int, cache_dir: Path) -> None:
-        super().__init__("udp://127.0.0.1:0", cache_dir)
+    def __init__(self, kind: DutKind, radio_id: int, seed: int, cache_dir: Path) -> None:
+        super().__init__(kind, "udp://127.0.0.1:0", cache_dir)
         self.radio_id = radio_id
         self.seed = seed
         self.process: subprocess.Popen[str] | None = None
         self._stderr: IO[str] | None = None
         self._firmware = ""
+
+    @classmethod
+    def open(cls, kind: LiveKind, spec: str, setup: DutSetup) -> SitlDut:
+        """The factory of the ``sitl`` kind."""
+        return cls(kind, setup.radio_id, setup.seed, setup.cache_dir)
 
     def start(self) -> None:
         binary = build_sitl()
@@ -109,7 +114,7 @@ class SitlDut(CflibDut):
 
     @property
     def info(self) -> DutInfo:
-        return DutInfo("sitl", self.uri, self._firmware, spec_features("sitl"))
+        return DutInfo(self.kind.provenance, self.uri, self._firmware, self.kind.features)
 
     def _stderr_text(self) -> str:
         if self._stderr is None:

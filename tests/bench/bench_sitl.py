@@ -37,6 +37,7 @@ from cflib.crtp.crtpstack import CRTPPort
 
 from emulator.scenario import load_scenario
 from emulator.world import World
+from hil.dut.registry import SITL
 from hil.dut.sitl import SitlDut
 from hil.link import frames as lf
 
@@ -166,7 +167,7 @@ def main() -> int:
     rates = {}
     with tempfile.TemporaryDirectory() as cache:
         for path, run in (("raw UDP", through_raw_udp), ("cflib app channel", through_cflib)):
-            dut = SitlDut(radio_id, SEED, Path(cache))
+            dut = SitlDut(SITL, radio_id, SEED, Path(cache))
             try:
                 rates[path] = report(path, windows, *run(dut, windows))
             finally:

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import pytest
 
-from hil.dut import SitlDut
+from hil.dut.base import DutSetup
+from hil.dut.registry import SITL
 
 
 @pytest.fixture
 def sitl_dut(tmp_path):
     """cf-sitl with radio id 0x26 (the DUT of lps_static p1 is 0x26), connected through cflib."""
-    with SitlDut(0x26, 1, tmp_path / "cache") as dut:
+    with SITL.open("sitl", DutSetup(0x26, 1, tmp_path / "cache")) as dut:
         yield dut

@@ -72,6 +72,14 @@ def test_applicable_selects_by_scenario_and_variant_pattern() -> None:
     assert "common.setpoint_gap" in with_ral
 
 
+def test_lps_static_is_judged_by_its_position_budget_alone() -> None:
+    """Stationary: formation control never engages, so no formation-flying budget applies."""
+    budgets = load_budget_dir()
+    for variant in load_scenario("lps_static").variants:
+        names = [b.name for b in applicable(budgets, "lps_static", variant)]
+        assert names == ["lps_static.position_rmse"], variant
+
+
 def test_a_good_file_loads(tmp_path: Path) -> None:
     (budget,) = load_budgets(_write(tmp_path, GOOD))
     assert (budget.name, budget.limit, budget.comparator, budget.window.from_s) == ("x.gap", 500.0, "<=", 3.0)

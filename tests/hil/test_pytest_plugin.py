@@ -54,10 +54,34 @@ def test_a_radio_dut_skips_sitl_only_tests(pytester: pytest.Pytester) -> None:
     result.stdout.fnmatch_lines(["SKIPPED*lacks 'sitl'*"])
 
 
-def test_an_unknown_dut_is_a_usage_error(pytester: pytest.Pytester) -> None:
+def test_an_unknown_dut_is_a_usage_error_listing_the_kinds(pytester: pytest.Pytester) -> None:
     result = _session(pytester, NEEDS, "--dut", "tcp://1.2.3.4")
     assert result.ret == pytest.ExitCode.USAGE_ERROR
-    result.stderr.fnmatch_lines(["*'tcp://1.2.3.4' is not 'sitl', a cflib URI*"])
+    result.stderr.fnmatch_lines(["*'tcp://1.2.3.4' is not a kind of DUT; the kinds are:",
+                                 "  sitl: cf-sitl*", "  udp://<host>:<port>: *", "  radio://*", "  usb://*",
+                                 "  serial://*", "  replay:<file.mcap>: *", "  none: *"])
+
+
+def test_an_unknown_scenario_is_a_usage_error_listing_the_scenarios(pytester: pytest.Pytester) -> None:
+    result = _session(pytester, NEEDS, "--scenario", "nosuch")
+    assert result.ret == pytest.ExitCode.USAGE_ERROR
+    result.stderr.fnmatch_lines(["*--scenario nosuch: no such scenario with budgets; it is one of: "
+                                 "afc_converge lps_static ral_drift rates_p2p_vs_hybrid"])
+
+
+def test_the_scenario_tests_run_each_judged_variant_with_a_readable_id(pytester: pytest.Pytester) -> None:
+    pytester.makeconftest('pytest_plugins = ["hil.pytest_plugin"]')
+    pytester.copy_example(str(REPO / "tests" / "scenarios" / "test_scenarios.py"))
+    result = pytester.runpytest_subprocess("-p", "no:cacheprovider", "--collect-only", "-q")
+    ids = [line.split("::")[1] for line in result.outlines if "::" in line]
+    assert "test_live[ral_drift/with_ral]" in ids and "test_recorded[afc_converge]" in ids
+    assert "test_live[rates_p2p_vs_hybrid/n1_p2p]" not in ids  # no budget judges it
+    assert not [i for i in ids if "profile" in i]
+    chosen = pytester.runpytest_subprocess("-p", "no:cacheprovider", "--collect-only", "-q",
+                                           "--scenario", "ral_drift")
+    assert [line.split("::")[1] for line in chosen.outlines if "::" in line] == [
+        "test_live[ral_drift/with_ral]", "test_live[ral_drift/without_ral]",
+        "test_recorded[ral_drift/with_ral]", "test_recorded[ral_drift/without_ral]"]
 
 
 def test_replayed_budgets_are_tabled_and_provenance_goes_to_junit(pytester: pytest.Pytester) -> None:

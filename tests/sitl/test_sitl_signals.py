@@ -27,7 +27,7 @@ from hil.budgets import metrics
 from hil.budgets.evaluate import SIGNALS
 from hil.link import frames as lf
 from hil.link.cflib_transport import AppLink
-from hil.table import encode_table
+from hil.link.formation_table import encode_table
 
 from .conftest import LogCollector, connected, running_sitl, set_param
 

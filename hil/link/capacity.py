@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Does a scenario fit the chosen link? CRTP packets per second needed against what the link
-carries (``firmware/LINK_FRAMES.md`` §7). A run that cannot fit is refused before it starts, with
+"""Link capacity: does a scenario fit the chosen link? CRTP packets per second needed against what
+the link carries (``firmware/LINK_FRAMES.md`` §7). Each DUT kind names its link
+(:data:`hil.dut.registry.KINDS`). A run that cannot fit is refused before it starts, with
 the numbers, because a real-time link that falls behind corrupts every timing figure.
 
 Needed, per second (upper estimates: every frame on the air is assumed received):
@@ -25,21 +26,33 @@ from hil.link.frames import UwbRx, encode
 THESIS_P2P_HZ = 500.0
 """P2P frames/s of one agent under the fork's "on every radio event" policy (the emulator measures
 370-430/s per agent with 2-4 drones; rounded up)."""
-CAPACITY = {
-    "udp": 10_000.0,
-    "radio": 500.0,
-    "usb": 1_000.0,
-}
-"""CRTP packets/s a link carries, both directions together (LINK_FRAMES.md §7: UDP about 10^4;
-Crazyradio 2M 500-1000, low end; USB > 1000). No figure for serial: it is not checked."""
 
 
-class LinkBudgetError(ValueError):
+@dataclass(frozen=True)
+class Link:
+    """A link a DUT is reached through, and the CRTP packets/s it carries, both directions
+    together (None: no figure, the run is not checked)."""
+
+    name: str
+    capacity: float | None
+
+
+UDP = Link("udp", 10_000.0)
+"""cflib's UDP driver to cf-sitl (LINK_FRAMES.md §7: about 10^4)."""
+RADIO = Link("radio", 500.0)
+"""A Crazyradio 2M (500-1000: the low end)."""
+USB = Link("usb", 1_000.0)
+"""The Crazyflie's USB (> 1000)."""
+SERIAL = Link("serial", None)
+"""A serial port: no figure, not checked."""
+
+
+class LinkCapacityError(ValueError):
     """The scenario needs more packets per second than the link carries."""
 
 
 @dataclass(frozen=True)
-class LinkBudget:
+class LinkLoad:
     """Packets per second a run needs, and what its link carries (None: no figure)."""
 
     link: str
@@ -56,14 +69,10 @@ class LinkBudget:
         return None if self.capacity is None else self.total <= self.capacity
 
     def describe(self) -> str:
+        """One line with the numbers (recordings keep it as the bench metadata ``link_budget``)."""
         have = "no capacity figure" if self.capacity is None else f"carries about {self.capacity:.0f}"
         return (f"link budget ({self.link}): needs {self.total:.0f} CRTP packets/s (down {self.down:.0f}, "
                 f"up {self.up:.0f}); the link {have}")
-
-
-def link_kind(uri: str) -> str:
-    """``udp``, ``radio``, ``usb`` or ``serial`` from a DUT URI (``sitl`` is udp)."""
-    return "udp" if uri == "sitl" else uri.split("://", 1)[0]
 
 
 def anchor_packets(anchors: int) -> int:
@@ -73,9 +82,9 @@ def anchor_packets(anchors: int) -> int:
     return len(encode(UwbRx(pack_frame(0, 0, 0, remotes, (0.0, 0.0, 0.0)), 0, 0), 0))
 
 
-def needed(scenario: Scenario, uri: str, window_s: float | None, log_hz: float,
-           dut_tx_hz: float) -> LinkBudget:
-    """Packets/s of ``scenario`` on the link of ``uri`` (``log_hz``: log-block samples per second);
+def needed(scenario: Scenario, link: Link, window_s: float | None, log_hz: float,
+           dut_tx_hz: float) -> LinkLoad:
+    """Packets/s of ``scenario`` on ``link`` (``log_hz``: log-block samples per second);
     ``window_s`` None = real time (no ADVANCE/ACK)."""
     n = len(scenario.anchors.anchors)
     anchor_hz = tx_frequency_hz(n - 1)  # each anchor hears the n - 1 others
@@ -87,15 +96,15 @@ def needed(scenario: Scenario, uri: str, window_s: float | None, log_hz: float,
     down = anchors * anchor_packets(n) + p2p + windows + ideal
     law = p2p if scenario.dut.mode == "p2p" else p2p + anchors + dut_tx_hz
     up = windows + log_hz + law + dut_tx_hz
-    kind = link_kind(uri)
-    return LinkBudget(kind, down, up, CAPACITY.get(kind))
+    return LinkLoad(link.name, down, up, link.capacity)
 
 
-def check(budget: LinkBudget) -> None:
-    """Refuse a run that cannot fit its link (LinkBudgetError with the numbers)."""
-    if budget.fits is False:
-        raise LinkBudgetError(f"{budget.describe()}: the scenario cannot fit; lower the anchor or P2P "
-                              "rates, throttle fc.p2pTxRate, or use a faster link")
+def check(load: LinkLoad) -> None:
+    """Refuse a run that cannot fit its link (LinkCapacityError with the numbers)."""
+    if load.fits is False:
+        raise LinkCapacityError(f"{load.describe()}: the scenario cannot fit; lower the anchor or P2P "
+                                "rates, throttle fc.p2pTxRate, or use a faster link")
 
 
-__all__ = ["CAPACITY", "LinkBudget", "LinkBudgetError", "anchor_packets", "check", "link_kind", "needed"]
+__all__ = ["RADIO", "SERIAL", "UDP", "USB", "Link", "LinkCapacityError", "LinkLoad", "anchor_packets",
+           "check", "needed"]

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from emulator.formation import Formation, load_formation
-from hil.table import TableError, encode_table, table_length
+from hil.link.formation_table import TableError, encode_table, table_length
 
 SPEC = Path(__file__).resolve().parents[2] / "firmware" / "core" / "FORMATION_TABLE.md"
 

@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Run a scenario's emulated world with NO drone under test, and say so.
+"""The ``none`` DUT kind: run a scenario's emulated world with NO drone under test, and say so.
 
-Used by ``hil run --dut none``: it exercises the anchors, neighbours and channel exactly as a
-closed-loop run would (the DUT's receiver stays at its start position and never transmits), and
-reports what the DUT would have received. No firmware runs, so no budget is evaluated.
+Used by ``hil run --dut none`` (:data:`hil.dut.registry.NONE`): it exercises the anchors,
+neighbours and channel exactly as a closed-loop run would (the DUT's receiver stays at its start
+position and never transmits), and reports what the DUT would have received. No firmware runs,
+so no budget is evaluated.
 """
 
 from __future__ import annotations

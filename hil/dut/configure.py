@@ -1,0 +1,80 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""Configuring a DUT for a scenario, in one place: HELLO (lockstep on SITL), formation-table upload,
+params (fc.mode, fc.posSource, fc.p2pTxRate, fc.missingTimeout, fc.missingDrone, kalman.initial*,
+kalman.resetEstimation, fc.formationControl), log blocks.
+
+:func:`configure` works on any DUT offering the param and log primitives of :class:`Configurable`
+(every cflib DUT does); a kind reached some other way implements :meth:`hil.dut.base.Dut.configure`
+with the same steps.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+from emulator.scenario import Scenario
+from hil.dut.base import Configuration, DutInfo, DutLinkLostError, LogBlocks, LogCallback, Session
+
+NO_MISSING = 255
+"""fc.missingDrone when no drone is declared missing."""
+
+
+class Configurable(Protocol):
+    """The primitives :func:`configure` uses."""
+
+    @property
+    def info(self) -> DutInfo: ...
+
+    def set_param(self, name: str, value: float) -> None: ...
+
+    def has_log(self, name: str) -> bool: ...
+
+    def start_log(self, block: str, period_ms: int, variables: Sequence[str],
+                  callback: LogCallback) -> None: ...
+
+
+def scenario_params(scenario: Scenario) -> list[tuple[str, float]]:
+    """The firmware params a run of ``scenario`` starts with, in the order they are written."""
+    dut = scenario.dut
+    tx_rate = scenario.p2p.rate_hz if scenario.p2p.policy == "rate" else 0.0
+    return [
+        ("fc.mode", 0 if dut.mode == "p2p" else 1),
+        ("fc.posSource", 0 if dut.positioning == "uwb" else 1),
+        ("fc.p2pTxRate", round(tx_rate)),
+        ("fc.missingTimeout", round(dut.missing_timeout_s * 1000) if dut.ral else 0),
+        ("fc.missingDrone", NO_MISSING),
+        ("kalman.initialX", dut.start[0]),
+        ("kalman.initialY", dut.start[1]),
+        ("kalman.initialZ", dut.start[2]),
+        ("kalman.resetEstimation", 1),
+        ("fc.formationControl", 1),
+    ]
+
+
+def configure(dut: Configurable, session: Session, scenario: Scenario, table: bytes, blocks: LogBlocks,
+              on_log: LogCallback) -> Configuration:
+    """HELLO (the DUT's radio id must be the scenario's DUT agent's), the formation ``table``, the
+    scenario's params, then ``blocks`` (each started with the variables the DUT has; a note per
+    block lacking some). A refusal raises DutLinkLostError at t = 0."""
+    hello = session.start()
+    if hello.radio_id != scenario.dut.radio_id:
+        raise DutLinkLostError(0.0, f"the DUT's radio id is 0x{hello.radio_id:02x}, the scenario's DUT "
+                                    f"is {scenario.dut.name}")
+    result = session.table(table)
+    if result.status != 0:
+        raise DutLinkLostError(0.0, f"the DUT rejected the formation table (status {result.status})")
+    done = Configuration(scenario_params(scenario))
+    for name, value in done.params:
+        dut.set_param(name, value)
+    for block, (period_ms, wanted) in blocks.items():
+        have = [v for v in wanted if dut.has_log(v)]
+        lacking = [v for v in wanted if v not in have]
+        if lacking:
+            done.notes.append(f"the DUT has no log variable {', '.join(lacking)}: "
+                              "budgets needing it are INCONCLUSIVE")
+        dut.start_log(block, period_ms, have, on_log)
+    return done
+
+
+__all__ = ["NO_MISSING", "Configurable", "configure", "scenario_params"]

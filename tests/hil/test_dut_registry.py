@@ -1,0 +1,57 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The table of DUT kinds: every spec form resolves to its kind with its features and link; an
+unknown spec is refused with the list of kinds; only live kinds open a DUT."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from hil.dut.base import FEATURES, DutError, LiveKind
+from hil.dut.registry import KINDS, NONE, REPLAY, SITL, live_kind, replay_path, resolve
+
+
+@pytest.mark.parametrize(("spec", "name", "provenance", "features", "link"), [
+    ("sitl", "sitl", "sitl", {"live", "lockstep", "sitl"}, "udp"),
+    ("udp://127.0.0.1:19850", "udp", "udp", {"live", "lockstep"}, "udp"),
+    ("radio://0/80/2M/E7E7E7E726", "radio", "crazyflie", {"live", "hardware"}, "radio"),
+    ("usb://0", "usb", "crazyflie", {"live", "hardware"}, "usb"),
+    ("serial:///dev/ttyUSB0", "serial", "crazyflie", {"live", "hardware"}, "serial"),
+])
+def test_live_specs_resolve_to_their_kind_features_and_link(spec, name, provenance, features, link):
+    kind = live_kind(spec)
+    assert (kind.name, kind.provenance, set(kind.features), kind.link.name) == (name, provenance, features,
+                                                                                 link)
+    assert resolve(spec) is kind
+
+
+def test_replay_and_none_resolve_but_run_no_firmware():
+    assert resolve("replay:recordings/afc_converge.mcap") is REPLAY
+    assert replay_path("replay:recordings/afc_converge.mcap") == Path("recordings/afc_converge.mcap")
+    assert replay_path("sitl") is None
+    assert resolve("none") is NONE and not NONE.features
+    for spec in ("replay:x.mcap", "none"):
+        with pytest.raises(DutError, match="runs no firmware"):
+            live_kind(spec)
+    with pytest.raises(DutError, match=r"is not replay:<file\.mcap>"):
+        replay_path("replay:")
+
+
+def test_an_unknown_spec_lists_every_kind():
+    with pytest.raises(DutError) as caught:
+        resolve("tcp://1.2.3.4")
+    message = str(caught.value)
+    assert message.startswith("dut: 'tcp://1.2.3.4' is not a kind of DUT; the kinds are:")
+    assert [line.strip() for line in message.splitlines()[1:]] == [kind.summary for kind in KINDS]
+    with pytest.raises(DutError):
+        resolve("sitl2")  # a named kind matches exactly
+
+
+def test_every_kind_has_a_unique_spec_and_known_features():
+    assert len({kind.spec for kind in KINDS}) == len(KINDS)
+    for kind in KINDS:
+        assert kind.features <= set(FEATURES)
+        assert ("live" in kind.features) == isinstance(kind, LiveKind)
+        assert kind.summary.startswith(kind.spec)  # the list of kinds shows how a spec looks
+    assert SITL in KINDS
