@@ -73,13 +73,11 @@ test: setup $(FW_TEST_TARGETS)
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests; the test tree is broken" >&2; exit 1; fi; \
 	exit $$rc
 
-# tests/hil/test_$(TEST).py against $(DUT): live variants recorded under $(HIL_RECORD_DIR) (one
-# file each, with its report beside it), the committed recordings re-judged, a budget table per run.
+# The scenario tests (tests/scenarios) of scenario $(TEST) against $(DUT): live variants recorded
+# under $(HIL_RECORD_DIR) (one file each, with its report beside it), the committed recordings
+# re-judged, a budget table per run. A TEST no budget judges is refused with the list of scenarios.
 hil: setup $(FW_BUILD_TARGETS)
-	@test -f tests/hil/test_$(TEST).py || { echo "make hil: no scenario test tests/hil/test_$(TEST).py; TEST is one of:" \
-	  $$(for f in fixtures/scenarios/*.toml; do n=$$(basename $$f .toml); \
-	     test -f tests/hil/test_$$n.py && echo $$n; done) >&2; exit 2; }
-	@$(PY) -m pytest -p no:cacheprovider -q -rs tests/hil/test_$(TEST).py --dut '$(DUT)' \
+	@$(PY) -m pytest -p no:cacheprovider -q -rs tests/scenarios --scenario '$(TEST)' --dut '$(DUT)' \
 	  --record-dir '$(HIL_RECORD_DIR)' --hil-report $(PYTEST_ARGS)
 
 lint: setup $(FW_LINT_TARGETS)

@@ -5,9 +5,10 @@
 #                    (recordings/*.mcap, <= 1 MB each, provenance dut = sitl; full ones in
 #                    out/recordings/full)
 #
-# `make hil TEST=<name> [DUT=<uri>]` (top Makefile) runs tests/hil/test_<name>.py against that
-# DUT through the pytest plugin (hil/pytest_plugin.py): each variant is recorded to its own file
-# under $(HIL_RECORD_DIR) and the budget table is printed for any budget that did not pass.
+# `make hil TEST=<name> [DUT=<spec>]` (top Makefile) runs the scenario tests of tests/scenarios for
+# scenario <name> (fixtures/scenarios/<name>.toml) against that DUT through the pytest plugin
+# (hil/pytest_plugin.py, --scenario): each variant a budget judges is recorded to its own file
+# under $(HIL_RECORD_DIR), its committed recording re-judged, and a budget table printed per run.
 
 HIL_RECORD_DIR ?= out/recordings
 

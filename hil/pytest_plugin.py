@@ -63,8 +63,8 @@ def pytest_configure(config: pytest.Config) -> None:
         raise pytest.UsageError(str(error)) from None
     scenario = config.getoption("--scenario")
     if scenario is not None and scenario not in judged_runs():
-        raise pytest.UsageError(f"--scenario {scenario}: no such scenario with budgets; it is one of: "
-                                + " ".join(judged_runs()))
+        raise pytest.UsageError(f"--scenario {scenario}: no budget judges a scenario of that name; the "
+                                "scenarios (make hil TEST=<name>) are: " + " ".join(judged_runs()))
 
 
 def scenario_runs(config: pytest.Config) -> list[tuple[str, str | None]]:

@@ -30,7 +30,7 @@ from emulator.constants import MASK32
 from emulator.world import Reception
 from hil.dut.base import DutLinkLostError
 from hil.link import frames as lf
-from hil.link.cflib_transport import AppLink, LinkTimeoutError
+from hil.link.port import FrameLink, LinkTimeoutError
 
 ACK_TIMEOUT_S = 10.0
 """Host time an ACK may take before the DUT link counts as lost."""
@@ -77,7 +77,7 @@ def _describe(event: lf.ErrorReport | lf.RxError, side: str) -> str:
 
 
 class _Base:
-    def __init__(self, link: AppLink, alive: Alive) -> None:
+    def __init__(self, link: FrameLink, alive: Alive) -> None:
         self.link = link
         self.alive = alive
         self.health = Health()
@@ -208,7 +208,7 @@ class LockstepScheduler(_Base):
 class RealtimeScheduler(_Base):
     """Wall-clock time: each frame at its time from the run start; the DUT runs on its own clock."""
 
-    def __init__(self, link: AppLink, alive: Alive, jitter_limit_us: float = JITTER_LIMIT_US) -> None:
+    def __init__(self, link: FrameLink, alive: Alive, jitter_limit_us: float = JITTER_LIMIT_US) -> None:
         super().__init__(link, alive)
         self.jitter_limit_us = jitter_limit_us
         self._mono0 = 0.0

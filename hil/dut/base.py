@@ -24,7 +24,7 @@ from typing import Protocol, Self
 from emulator.scenario import Scenario
 from hil.link import frames as lf
 from hil.link.capacity import Link
-from hil.link.cflib_transport import AppLink
+from hil.link.port import FrameLink
 
 FEATURES = ("live", "lockstep", "sitl", "hardware", "replay")
 
@@ -87,7 +87,7 @@ class Dut(Protocol):
     def info(self) -> DutInfo: ...
 
     @property
-    def link(self) -> AppLink:
+    def link(self) -> FrameLink:
         """Link frames to and from the DUT (``firmware/LINK_FRAMES.md``)."""
         ...
 

@@ -25,7 +25,6 @@ from hil.dut.base import (
     Configuration,
     DutError,
     DutInfo,
-    DutKind,
     DutSetup,
     LiveKind,
     LogBlocks,
@@ -41,10 +40,10 @@ FIRMWARE_PARAMS = ("firmware.revision0", "firmware.revision1", "firmware.modifie
 
 
 class CflibDut:
-    """A DUT reached through cflib (any :class:`~hil.dut.base.Dut`'s kind with a cflib URI). Use
-    as a context manager: entering connects."""
+    """A :class:`~hil.dut.base.Dut` reached through cflib: the kinds named by a cflib URI (and
+    cf-sitl, :class:`~hil.dut.sitl.SitlDut`). Use as a context manager: entering connects."""
 
-    def __init__(self, kind: DutKind, uri: str, cache_dir: Path) -> None:
+    def __init__(self, kind: LiveKind, uri: str, cache_dir: Path) -> None:
         self.kind = kind
         self.uri = uri
         self._cache_dir = cache_dir

@@ -17,7 +17,7 @@ import tempfile
 from pathlib import Path
 from typing import IO
 
-from hil.dut.base import DutError, DutInfo, DutKind, DutSetup, LiveKind
+from hil.dut.base import DutError, DutInfo, DutSetup, LiveKind
 from hil.dut.cflib_dut import CflibDut
 
 REPO = Path(__file__).resolve().parents[2]
@@ -48,7 +48,7 @@ def build_id(binary: Path) -> str:
 class SitlDut(CflibDut):
     """cf-sitl as the DUT, with the radio id of the scenario's DUT agent."""
 
-    def __init__(self, kind: DutKind, radio_id: int, seed: int, cache_dir: Path) -> None:
+    def __init__(self, kind: LiveKind, radio_id: int, seed: int, cache_dir: Path) -> None:
         super().__init__(kind, "udp://127.0.0.1:0", cache_dir)
         self.radio_id = radio_id
         self.seed = seed

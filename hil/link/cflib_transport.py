@@ -11,7 +11,7 @@ than cflib's receive thread takes them, and UDP drops what overflows the socket'
 without telling anyone. :class:`AppLink` therefore enlarges that buffer (cflib's UDP driver keeps
 its socket in ``link.socket``) up to what the OS allows; :attr:`AppLink.rcvbuf_bytes` says what
 it got. Losses that still happen show up as sequence gaps (:class:`~hil.link.frames.RxError`),
-missing log samples, or an ACK that never comes (:class:`LinkTimeoutError`).
+missing log samples, or an ACK that never comes (:class:`~hil.link.port.LinkTimeoutError`).
 
 On that link :meth:`AppLink.send_packets` also sends each packet itself, on the driver's socket,
 as the one datagram cflib's UDP driver would send (the CRTP header byte, then the payload):
@@ -33,6 +33,7 @@ from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
 from cflib.crtp.udpdriver import UdpDriver
 
 from hil.link import frames as lf
+from hil.link.port import LinkTimeoutError
 
 E = TypeVar("E", bound=lf.Message | lf.RxError)
 
@@ -62,12 +63,9 @@ def _enlarge_udp_buffer(cf: Any) -> int:
     return int(sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))
 
 
-class LinkTimeoutError(TimeoutError):
-    """The DUT did not send what was waited for in time."""
-
-
 class AppLink:
-    """Sends bench-to-DUT link frames and collects the DUT's frames, over cflib."""
+    """Sends bench-to-DUT link frames and collects the DUT's frames, over cflib (a
+    :class:`~hil.link.port.FrameLink`)."""
 
     def __init__(self, cf: Any) -> None:
         self._cf = cf
