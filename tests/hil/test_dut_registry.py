@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The table of DUT kinds: every spec form resolves to its kind with its features and link; an
-unknown spec is refused with the list of kinds; only live kinds open a DUT."""
+unknown spec is refused with the list of kinds; only live kinds open a DUT; `hil run --dut none`
+and `hil replay` go through the kinds that run no firmware."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from pathlib import Path
 
 import pytest
 
+from hil import cli
 from hil.dut.base import FEATURES, DutError, LiveKind
 from hil.dut.registry import KINDS, NONE, REPLAY, SITL, live_kind, replay_path, resolve
 
@@ -55,3 +57,19 @@ def test_every_kind_has_a_unique_spec_and_known_features():
         assert ("live" in kind.features) == isinstance(kind, LiveKind)
         assert kind.summary.startswith(kind.spec)  # the list of kinds shows how a spec looks
     assert SITL in KINDS
+
+
+def test_hil_run_with_dut_none_runs_the_world_alone_and_judges_nothing(tmp_path, capsys):
+    records = tmp_path / "records"
+    assert cli.main(["run", "rates_p2p_vs_hybrid", "--variant", "n1_hybrid", "--dut", "none",
+                     "--record-dir", str(records)]) == 0
+    out = capsys.readouterr().out
+    assert out.startswith("DUT: none. The emulated world (anchors, neighbours, channel) runs alone")
+    assert "rates_p2p_vs_hybrid/n1_hybrid: 10 s of virtual time" in out
+    assert not records.exists()
+
+
+def test_hil_replay_judges_a_recording_through_the_replay_dut(capsys):
+    recording = Path(__file__).resolve().parents[2] / "recordings" / "afc_converge.mcap"
+    assert cli.main(["replay", str(recording)]) == 0
+    assert "afc_converge.convergence_time" in capsys.readouterr().out
