@@ -30,7 +30,7 @@ from hil.budgets.evaluate import BudgetResult
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budget_dir
 from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import DutError, DutKind
-from hil.dut.registry import replay_path, resolve
+from hil.dut.registry import REPLAY, replay_path, resolve
 from hil.dut.replay import ReplayDut
 from hil.runner import RunOptions, RunResult, judged_runs, run_scenario
 
@@ -178,7 +178,7 @@ class Bench:
         """Judge a recording with the budgets (the replay DUT)."""
         path = self.recording(name)
         results = ReplayDut(path).judge(load_budget_dir(DEFAULT_BUDGET_DIR))
-        judge(results, f"replay:{path.name}", self.judged)
+        judge(results, f"{REPLAY.spec}{path.name}", self.judged)
         return results
 
 
