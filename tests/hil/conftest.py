@@ -8,11 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from hil.dut import CflibDut, SitlDut
+from hil.dut.base import Dut, DutSetup
+from hil.dut.registry import SITL
 
 
 @pytest.fixture
-def sitl_dut(tmp_path: Path) -> Iterator[CflibDut]:
+def sitl_dut(tmp_path: Path) -> Iterator[Dut]:
     """cf-sitl with radio id 0x26 (the DUT of lps_static p1 is 0x26), connected through cflib."""
-    with SitlDut(0x26, 1, tmp_path / "cache") as dut:
+    with SITL.open("sitl", DutSetup(0x26, 1, tmp_path / "cache")) as dut:
         yield dut

@@ -18,7 +18,8 @@ from test_recording_crash import wait_for_exit
 
 from emulator.errors import FixtureError
 from hil import cli
-from hil.dut import CflibDut, SitlDut
+from hil.dut.base import Dut
+from hil.dut.sitl import SitlDut
 from hil.recording import Recording
 from hil.recording.writer_process import BENCH_DIED
 from hil.runner import RunOptions, run_scenario
@@ -29,7 +30,7 @@ BUDGETS = REPO / "fixtures" / "budgets"
 
 @pytest.mark.sitl
 def test_sitl_killed_mid_run_fails_with_the_time_and_leaves_a_valid_recording(tmp_path: Path) -> None:
-    def kill_at_one_second(t_s: float, dut: CflibDut) -> None:
+    def kill_at_one_second(t_s: float, dut: Dut) -> None:
         if t_s >= 1.0:
             assert isinstance(dut, SitlDut)  # the runner's DUT for --dut sitl, which can be killed
             dut.kill()

@@ -11,8 +11,7 @@ import pytest
 
 from emulator.scenario import load_scenario
 from emulator.world import World
-from hil.dut import CflibDut
-from hil.link import frames as lf
+from hil.dut.base import Dut
 from hil.scheduler import LockstepScheduler, RealtimeScheduler, Window
 
 pytestmark = pytest.mark.sitl
@@ -26,7 +25,7 @@ def windows(scheduler: LockstepScheduler | RealtimeScheduler, world: World, seco
     return out
 
 
-def test_lockstep_windows_are_acknowledged_with_matching_counters(sitl_dut: CflibDut) -> None:
+def test_lockstep_windows_are_acknowledged_with_matching_counters(sitl_dut: Dut) -> None:
     world = World(load_scenario("lps_static", "p1"), seed=1)
     scheduler = LockstepScheduler(sitl_dut.link, sitl_dut.alive)
     scheduler.start()
@@ -40,7 +39,7 @@ def test_lockstep_windows_are_acknowledged_with_matching_counters(sitl_dut: Cfli
 
 
 def test_a_lost_fragment_is_reported_and_the_frame_not_counted(
-    sitl_dut: CflibDut, monkeypatch: pytest.MonkeyPatch
+    sitl_dut: Dut, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     world = World(load_scenario("lps_static", "p1"), seed=1)
     scheduler = LockstepScheduler(sitl_dut.link, sitl_dut.alive)
@@ -63,19 +62,19 @@ def test_a_lost_fragment_is_reported_and_the_frame_not_counted(
     assert any("the DUT accepted" in p for p in problems), problems
 
 
-def test_reordered_packets_are_reported_stale(sitl_dut: CflibDut) -> None:
+def test_reordered_packets_are_reported_stale(sitl_dut: Dut) -> None:
     scheduler = LockstepScheduler(sitl_dut.link, sitl_dut.alive)
     scheduler.start()
     frame = bytes.fromhex("0000000000000000000000000017cf000000000000f1f10000803f0000004000004040")
-    first = sitl_dut.link.packets(lf.UwbRx(frame, 1, 0))
-    second = sitl_dut.link.packets(lf.UwbRx(frame, 2, 0))
+    first = sitl_dut.link.uwb_rx_packets(frame, 1, 0)
+    second = sitl_dut.link.uwb_rx_packets(frame, 2, 0)
     sitl_dut.link.send_packets([*second, *first])
     window = scheduler.window(WINDOW_S, [])
     assert any("SEQ_STALE" in p for p in window.problems), window.problems
     assert window.ack is not None
 
 
-def test_realtime_scheduler_sends_on_the_wall_clock_and_measures_its_jitter(sitl_dut: CflibDut) -> None:
+def test_realtime_scheduler_sends_on_the_wall_clock_and_measures_its_jitter(sitl_dut: Dut) -> None:
     world = World(load_scenario("lps_static", "p1"), seed=1)
     scheduler = RealtimeScheduler(sitl_dut.link, sitl_dut.alive, jitter_limit_us=1e9)
     scheduler.start()
