@@ -81,6 +81,8 @@ $(CF_CLONE_STAMP): | $(APT_STAMP)
 # build/cffirmware/python, which the venv's cffirmware.pth puts on sys.path. Rebuilt when the
 # bindings' sources change, after a new clone, and when CRAZYFLIE_BASE names another tree (the
 # stamp records which tree it was built from).
+# Bitcraze's make is a foreign build, run as plain `make` without MAKEFLAGS: none of this
+# project's flags or command-line variables reach it, and `make -n` prints it instead of running it.
 CF_BINDINGS_WORK  := $(BUILD)/cffirmware
 CF_BINDINGS_DIR   := $(CF_BINDINGS_WORK)/python
 CF_BINDINGS_STAMP := $(CF_BINDINGS_WORK)/.built
@@ -100,8 +102,8 @@ $(CF_BINDINGS_STAMP): $(CF_FIRMWARE_STAMP) $(CF_BINDINGS_SRCS) firmware/crazyfli
 	@set -e; rm -rf '$(CF_BINDINGS_WORK)'; mkdir -p '$(CF_BINDINGS_WORK)/tree/build' '$(CF_BINDINGS_DIR)'; \
 	for entry in '$(CF_FIRMWARE_DIR)'/*; do \
 	  [ "$$(basename "$$entry")" = build ] || ln -s "$$entry" '$(CF_BINDINGS_WORK)/tree/'; done
-	@{ env -u MAKEFLAGS -u MFLAGS $(MAKE) -C '$(CF_BINDINGS_WORK)/tree' cf2_defconfig && \
-	   env -u MAKEFLAGS -u MFLAGS $(MAKE) -C '$(CF_BINDINGS_WORK)/tree' bindings_python PYTHON='$(abspath $(PY))'; } \
+	@{ env -u MAKEFLAGS -u MFLAGS make -C '$(CF_BINDINGS_WORK)/tree' cf2_defconfig && \
+	   env -u MAKEFLAGS -u MFLAGS make -C '$(CF_BINDINGS_WORK)/tree' bindings_python PYTHON='$(abspath $(PY))'; } \
 	  >'$(CF_BINDINGS_WORK)/build.log' 2>&1 || { cat '$(CF_BINDINGS_WORK)/build.log' >&2; \
 	  echo "cffirmware: make bindings_python failed (log: $(CF_BINDINGS_WORK)/build.log)" >&2; exit 1; }
 	@cp '$(CF_BINDINGS_WORK)'/tree/build/cffirmware.py '$(CF_BINDINGS_WORK)'/tree/build/_cffirmware*.so '$(CF_BINDINGS_DIR)/'
