@@ -11,40 +11,19 @@ Pure functions, world frame, positions as numpy arrays of the formation's dimens
 * RAL: ``zhat_m = z_i - G^T (p_i - p_m)``, ``G = (H^T H)^-1 H^T X``, rows of H ``p_i - p_j`` and of X
   ``z_i - z_j`` over the known neighbours j (the form of fc.c at 0d121104, afc_math.md §6), not the
   thesis pseudocode (afc_math.md §7 bugs 1, 2, 8). Refused, never asserted, when the known
-  neighbours cannot determine the affine map.
+  neighbours cannot determine the affine map (:func:`emulator.formation.ral_refusal`: that is a
+  property of the formation's geometry, which its checker needs too).
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import TYPE_CHECKING, Literal
+from collections.abc import Mapping
 
 import numpy as np
 import numpy.typing as npt
 
-if TYPE_CHECKING:
-    from emulator.formation import Formation
-
-FloatArray = npt.NDArray[np.float64]
-
-RAL_COND_MAX = 1e3
-"""Largest cond(H^T H) at which RAL still inverts. cond(H^T H) = (s_max / s_min)^2 of the nominal
-offsets; the error of the inferred position grows with s_max / s_min, which is about 32 here: a
-5 cm position error can then become a metre-scale inference error. Every RAL case of the shipped
-formations is below 25 (the 5-drone drone 5: 11.4), and the firmware inverts in float32."""
-RAL_SPAN_TOL = 1e-6
-"""Relative singular value of H below which the known neighbours do not span R^d at all."""
-
-RalReason = Literal["too_few_neighbours", "not_spanning", "singular"]
-
-
-@dataclass(frozen=True)
-class RalRefusal:
-    """Why an inference was refused: fewer than d known neighbours, offsets that do not span R^d,
-    or an H^T H too ill-conditioned to invert (cond > RAL_COND_MAX)."""
-
-    reason: RalReason
+from emulator.formation import Formation, RalRefusal, ral_refusal
+from emulator.types import FloatArray
 
 
 def stress_velocities(weights: FloatArray, own: FloatArray, others: FloatArray, gain: float,
@@ -104,19 +83,6 @@ def leader_velocity(own: npt.ArrayLike, target: npt.ArrayLike, kp: float = 2.0,
     return velocity
 
 
-def ral_refusal(formation: Formation, i: int, known: Sequence[int]) -> RalRefusal | None:
-    """Whether agent ``i`` can infer a missing neighbour from the ``known`` ones (None = it can)."""
-    if len(known) < formation.d:
-        return RalRefusal("too_few_neighbours")
-    offsets = formation.nominal[i] - formation.nominal[list(known)]
-    singular_values = np.linalg.svd(offsets, compute_uv=False)
-    if singular_values[-1] <= RAL_SPAN_TOL * singular_values[0]:
-        return RalRefusal("not_spanning")
-    if (singular_values[0] / singular_values[-1]) ** 2 > RAL_COND_MAX:
-        return RalRefusal("singular")
-    return None
-
-
 def ral_infer(formation: Formation, i: int, missing: int, own: npt.ArrayLike,
               known: Mapping[int, npt.ArrayLike]) -> FloatArray | RalRefusal:
     """Agent ``i``'s estimate of its missing neighbour's position from its known neighbours.
@@ -135,46 +101,6 @@ def ral_infer(formation: Formation, i: int, missing: int, own: npt.ArrayLike,
     affine = np.linalg.solve(offsets.T @ offsets, offsets.T @ measured)
     result: FloatArray = own_vec - affine.T @ (formation.nominal[i] - formation.nominal[missing])
     return result
-
-
-def ral_coefficients(formation: Formation, i: int, missing: int,
-                     known: Sequence[int]) -> FloatArray | RalRefusal:
-    """beta with ``z_i - zhat_m = sum_j beta_j (z_i - z_j)`` over ``known`` (in the order given).
-
-    These are the least-squares coefficients of ``p_i - p_m`` on the offsets ``p_i - p_j``: with
-    RAL, agent i's law becomes ``sum_j (Omega_ij + Omega_im beta_j)(z_i - z_j)`` (afc_math.md §6).
-    """
-    refusal = ral_refusal(formation, i, known)
-    if refusal is not None:
-        return refusal
-    offsets = formation.nominal[i] - formation.nominal[list(known)]
-    target = formation.nominal[i] - formation.nominal[missing]
-    beta: FloatArray = offsets @ np.linalg.solve(offsets.T @ offsets, target)
-    return beta
-
-
-def ral_weights(formation: Formation, missing: int) -> FloatArray:
-    """The stress entries the agents effectively use while ``missing`` is lost and every follower
-    next to it runs RAL: row i gets ``Omega_ij + Omega_im beta_j`` on its known neighbours, 0 on the
-    missing one; every diagonal is minus the row's off-diagonal sum, since the law never reads the
-    diagonal. The followers' closed loop (without the missing one) is then
-    ``zdot_F = -gain * W_FF z_F + (leader terms)``.
-
-    ValueError if a follower next to ``missing`` would refuse to infer it.
-    """
-    weights = formation.weights.copy()
-    for i in formation.followers:
-        if i == missing or missing not in formation.neighbours(i):
-            continue
-        known = [j for j in formation.neighbours(i) if j != missing]
-        beta = ral_coefficients(formation, i, missing, known)
-        if isinstance(beta, RalRefusal):
-            raise ValueError(f"agent {i} refuses to infer agent {missing}: {beta.reason}")
-        weights[i, known] += weights[i, missing] * beta
-        weights[i, missing] = 0.0
-    np.fill_diagonal(weights, 0.0)
-    np.fill_diagonal(weights, -weights.sum(axis=1))
-    return weights
 
 
 def _ral_known(formation: Formation, i: int, missing: int, known: Mapping[int, npt.ArrayLike]) -> list[int]:
@@ -205,14 +131,8 @@ def _point(value: npt.ArrayLike, d: int, name: str) -> FloatArray:
 
 
 __all__ = [
-    "RAL_COND_MAX",
-    "FloatArray",
-    "RalRefusal",
     "follower_velocity",
     "leader_velocity",
-    "ral_coefficients",
     "ral_infer",
-    "ral_refusal",
-    "ral_weights",
     "stress_velocities",
 ]

@@ -42,6 +42,7 @@ from emulator.codecs.mac import anchor_header_bytes
 from emulator.codecs.pack import Remote, pack_tdoa3_payload
 from emulator.codecs.tdoa3 import RemoteEntry, Tdoa3Packet
 from emulator.constants import ANTENNA_DELAY_TICKS, DW_TICK_HZ, MASK32
+from emulator.types import Vec3
 
 SYSTEM_TX_FREQ_HZ: Final = 400.0
 """SYSTEM_TX_FREQ_HIGH_BITRATE (200 in the low-bitrate mode, not modelled)."""
@@ -90,7 +91,7 @@ class AnchorTx:
     __slots__ = ("frame", "position", "remotes", "seq", "setup_s", "tx_s", "tx_ticks", "tx_time")
 
     def __init__(self, setup_s: float, tx_ticks: int, tx_s: float, seq: int, tx_time: int,
-                 remotes: tuple[Remote, ...], position: tuple[float, float, float], frame: bytes) -> None:
+                 remotes: tuple[Remote, ...], position: Vec3, frame: bytes) -> None:
         self.setup_s: Final = setup_s
         self.tx_ticks: Final = tx_ticks
         self.tx_s: Final = tx_s
@@ -112,7 +113,7 @@ class AnchorTx:
 class AnchorRadio:
     """One anchor: its schedule, its view of the other anchors, and the packets it sends."""
 
-    def __init__(self, anchor_id: int, position: tuple[float, float, float], clock: Dw1000Clock,
+    def __init__(self, anchor_id: int, position: Vec3, clock: Dw1000Clock,
                  boot_s: float, schedule_rng: np.random.Generator, lists_rng: np.random.Generator) -> None:
         self.anchor_id = anchor_id
         self.position = position

@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """UWB channel model: its named, seeded parameters, the per-link effects and air-time collisions.
 
-Device names used throughout the emulator: anchors are ``"A<id>"`` (``"A0"`` .. ``"A7"``), agents
-(emulated drones and the DUT) are their radio id as ``"0xNN"`` (``"0x26"``).
+Devices are named as :mod:`emulator.device` writes them: anchors ``"A3"``, agents (emulated drones
+and the DUT) their radio id, ``"0x26"``.
 
 Per directed link (:class:`Link`): Bernoulli loss, Gilbert-Elliott burst loss, Gaussian RX-stamp
 noise, rare heavy-tailed (Student-t) timing outliers and a constant NLOS bias. Every effect draws
@@ -15,8 +15,8 @@ its frame has left the antenna (half duplex).
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
@@ -24,7 +24,9 @@ from typing import Any, Final
 import numpy as np
 
 from emulator.constants import METERS_PER_TICK
+from emulator.device import DeviceId
 from emulator.errors import FixtureError
+from emulator.fixture import number
 
 SFD_SYMBOLS: Final = 8
 """Start-of-frame delimiter length in symbols (6.8 Mbit/s mode)."""
@@ -97,7 +99,7 @@ class ChannelParams:
                     raise FixtureError(path, where, "must be a positive integer")
                 values[key] = value
             else:
-                values[key] = _number(value, path, where)
+                values[key] = number(value, path, where)
         params = cls(**values)
         params.validate(path, prefix)
         return params
@@ -140,15 +142,6 @@ NOISE_FREE: Final = ChannelParams(
 """A channel with no noise, loss or collisions: only geometry, clocks and timestamp quantisation."""
 
 
-def _number(value: object, path: str, where: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise FixtureError(path, where, f"must be a number, got {type(value).__name__}")
-    number = float(value)
-    if not math.isfinite(number):
-        raise FixtureError(path, where, "must be finite")
-    return number
-
-
 def _nlos_links(value: object, path: str, where: str) -> tuple[NlosLink, ...]:
     if not isinstance(value, list):
         raise FixtureError(path, where, "must be an array of {tx, rx, bias_m} tables")
@@ -157,23 +150,17 @@ def _nlos_links(value: object, path: str, where: str) -> tuple[NlosLink, ...]:
         at = f"{where}[{i}]"
         if not isinstance(item, dict) or set(item) != {"tx", "rx", "bias_m"}:
             raise FixtureError(path, at, "must be a table with exactly tx, rx and bias_m")
-        for key in ("tx", "rx"):
-            if not isinstance(item[key], str) or not _is_device_name(item[key]):
-                raise FixtureError(path, f"{at}.{key}", "must be a device name like \"A3\" or \"0x26\"")
-        links.append(NlosLink(item["tx"], item["rx"], _number(item["bias_m"], path, f"{at}.bias_m")))
+        tx, rx = (_device_name(item[key], path, f"{at}.{key}") for key in ("tx", "rx"))
+        links.append(NlosLink(tx, rx, number(item["bias_m"], path, f"{at}.bias_m")))
     return tuple(links)
 
 
-def _is_device_name(name: str) -> bool:
-    if name.startswith("A") and name[1:].isdigit():
-        return True
-    if name.startswith("0x") and len(name) == 4:
-        try:
-            int(name, 16)
-        except ValueError:
-            return False
-        return True
-    return False
+def _device_name(value: object, path: str, where: str) -> str:
+    """A device name as the world spells it (``"0x2a"`` is read as ``"0x2A"``)."""
+    if isinstance(value, str):
+        with contextlib.suppress(ValueError):
+            return DeviceId.parse(value).name
+    raise FixtureError(path, where, "must be a device name like \"A3\" or \"0x26\"")
 
 
 # -- seeded draws -------------------------------------------------------------------------------
@@ -191,23 +178,6 @@ class Purpose:
     ANCHOR_LISTS: Final = 12
     P2P_SCHEDULE: Final = 13
     SWARM: Final = 14
-
-
-def anchor_name(anchor_id: int) -> str:
-    """Device name of an anchor: ``"A3"``."""
-    return f"A{anchor_id}"
-
-
-def agent_name(radio_id: int) -> str:
-    """Device name of an agent (emulated drone or DUT): ``"0x26"``."""
-    return f"0x{radio_id:02X}"
-
-
-def device_code(name: str) -> int:
-    """A stable integer for a device name: anchors ``A<id>`` -> id, agents ``0xNN`` -> 0x100 + NN."""
-    if not _is_device_name(name):
-        raise ValueError(f"device name: {name!r} is neither an anchor \"A<id>\" nor an agent \"0xNN\"")
-    return int(name[1:]) if name.startswith("A") else 0x100 + int(name, 16)
 
 
 def generator(seed: int, purpose: int, *keys: int) -> np.random.Generator:
@@ -268,7 +238,7 @@ class Link:
         self.rx = rx
         self._params = params
         self._seed = seed
-        self._keys = (device_code(tx), device_code(rx))
+        self._keys = (DeviceId.parse(tx).code, DeviceId.parse(rx).code)
         self.bias_ticks = sum(n.bias_m for n in params.nlos if n.tx == tx and n.rx == rx) / METERS_PER_TICK
         """The constant NLOS bias of this link, ticks."""
         self._bad = False
@@ -464,8 +434,5 @@ __all__ = [
     "Link",
     "NlosLink",
     "Purpose",
-    "agent_name",
-    "anchor_name",
-    "device_code",
     "generator",
 ]

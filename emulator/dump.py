@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from typing import IO
 
+from emulator.device import DeviceId
 from emulator.world import Reception, Truth, World
 
 TRUTH_PERIOD_S = 0.01
@@ -45,7 +46,7 @@ def _truth_line(truth: Truth) -> str:
     record = {
         "t_ns": _ns(truth.t_s),
         "truth": {name: list(xyz) for name, xyz in truth.agents.items()},
-        "anchors": {name.removeprefix("A"): list(xyz) for name, xyz in truth.anchors.items()},
+        "anchors": {str(DeviceId.parse(name).id): list(xyz) for name, xyz in truth.anchors.items()},
     }
     return json.dumps(record) + "\n"
 

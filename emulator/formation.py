@@ -17,6 +17,11 @@ Checker conditions (afc_math.md §1-§3, §6), each reported by name:
   infer m (>= d known neighbours whose offsets span R^d with cond(H^T H) <= RAL_COND_MAX), and the
   closed loop with RAL substituted has no unstable eigenvalue.
 
+The RAL geometry lives here because it is the formation's: whether a follower's known neighbours
+determine a missing one (:func:`ral_refusal`) and the stress the agents effectively run while it is
+missing (:func:`ral_weights`). The checker needs it, and so does the RAL inference of
+:mod:`emulator.afc`, which builds on this module.
+
 Tolerance (``DEFAULT_TOL`` = 1e-6, relative to the spectral norm of Omega): a stress solved in
 double precision is about 1e-15 off and one stored as float32 (the firmware's table) about 1e-7,
 while the thesis's 4-decimal 7-drone weights are 1e-4 off and bias the followers by 5 mm
@@ -33,6 +38,7 @@ not a defect of the formation.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Literal
@@ -40,13 +46,31 @@ from typing import Literal
 import numpy as np
 import numpy.typing as npt
 
-from emulator.afc import RAL_COND_MAX, FloatArray, RalRefusal, ral_refusal, ral_weights
-from emulator.anchors import MAX_RADIO_ID, check_keys, integer, read_fixture, text
-from emulator.channel import _number as number
+from emulator.device import MAX_RADIO_ID, agent_name
 from emulator.errors import FixtureError
+from emulator.fixture import check_keys, integer, number, read_fixture, text
+from emulator.types import FloatArray
 
 DEFAULT_TOL = 1e-6
 """Relative tolerance of the checker (see the module docstring for why)."""
+RAL_COND_MAX = 1e3
+"""Largest cond(H^T H) at which RAL still inverts. cond(H^T H) = (s_max / s_min)^2 of the nominal
+offsets; the error of the inferred position grows with s_max / s_min, which is about 32 here: a
+5 cm position error can then become a metre-scale inference error. Every RAL case of the shipped
+formations is below 25 (the 5-drone drone 5: 11.4), and the firmware inverts in float32."""
+RAL_SPAN_TOL = 1e-6
+"""Relative singular value of H below which the known neighbours do not span R^d at all."""
+
+RalReason = Literal["too_few_neighbours", "not_spanning", "singular"]
+
+
+@dataclass(frozen=True)
+class RalRefusal:
+    """Why an inference was refused: fewer than d known neighbours, offsets that do not span R^d,
+    or an H^T H too ill-conditioned to invert (cond > RAL_COND_MAX)."""
+
+    reason: RalReason
+
 
 _REQUIRED = ("name", "d", "ids", "leaders", "nominal", "leader_targets", "weights", "altitude", "source")
 _OPTIONAL = ("gain", "speed_limit")
@@ -101,7 +125,7 @@ class Formation:
         try:
             return self.ids.index(radio_id)
         except ValueError:
-            raise ValueError(f"radio id 0x{radio_id:02X} is not in formation {self.name!r}") from None
+            raise ValueError(f"radio id {agent_name(radio_id)} is not in formation {self.name!r}") from None
 
     def neighbours(self, i: int) -> tuple[int, ...]:
         """The agents j != i with a non-zero stress entry Omega_ij."""
@@ -144,7 +168,7 @@ class Formation:
 
     def label(self, i: int) -> str:
         """``"agent 3 (0x20)"``: index and radio id, for messages."""
-        return f"agent {i} (0x{self.ids[i]:02X})"
+        return f"agent {i} ({agent_name(self.ids[i])})"
 
 
 @dataclass(frozen=True)
@@ -167,6 +191,63 @@ class RalCase:
     status: RalStatus
     message: str
 
+
+# -- RAL geometry ---------------------------------------------------------------------------------
+
+def ral_refusal(formation: Formation, i: int, known: Sequence[int]) -> RalRefusal | None:
+    """Whether agent ``i`` can infer a missing neighbour from the ``known`` ones (None = it can)."""
+    if len(known) < formation.d:
+        return RalRefusal("too_few_neighbours")
+    offsets = formation.nominal[i] - formation.nominal[list(known)]
+    singular_values = np.linalg.svd(offsets, compute_uv=False)
+    if singular_values[-1] <= RAL_SPAN_TOL * singular_values[0]:
+        return RalRefusal("not_spanning")
+    if (singular_values[0] / singular_values[-1]) ** 2 > RAL_COND_MAX:
+        return RalRefusal("singular")
+    return None
+
+
+def ral_coefficients(formation: Formation, i: int, missing: int,
+                     known: Sequence[int]) -> FloatArray | RalRefusal:
+    """beta with ``z_i - zhat_m = sum_j beta_j (z_i - z_j)`` over ``known`` (in the order given).
+
+    These are the least-squares coefficients of ``p_i - p_m`` on the offsets ``p_i - p_j``: with
+    RAL, agent i's law becomes ``sum_j (Omega_ij + Omega_im beta_j)(z_i - z_j)`` (afc_math.md §6).
+    """
+    refusal = ral_refusal(formation, i, known)
+    if refusal is not None:
+        return refusal
+    offsets = formation.nominal[i] - formation.nominal[list(known)]
+    target = formation.nominal[i] - formation.nominal[missing]
+    beta: FloatArray = offsets @ np.linalg.solve(offsets.T @ offsets, target)
+    return beta
+
+
+def ral_weights(formation: Formation, missing: int) -> FloatArray:
+    """The stress entries the agents effectively use while ``missing`` is lost and every follower
+    next to it runs RAL: row i gets ``Omega_ij + Omega_im beta_j`` on its known neighbours, 0 on the
+    missing one; every diagonal is minus the row's off-diagonal sum, since the law never reads the
+    diagonal. The followers' closed loop (without the missing one) is then
+    ``zdot_F = -gain * W_FF z_F + (leader terms)``.
+
+    ValueError if a follower next to ``missing`` would refuse to infer it.
+    """
+    weights = formation.weights.copy()
+    for i in formation.followers:
+        if i == missing or missing not in formation.neighbours(i):
+            continue
+        known = [j for j in formation.neighbours(i) if j != missing]
+        beta = ral_coefficients(formation, i, missing, known)
+        if isinstance(beta, RalRefusal):
+            raise ValueError(f"agent {i} refuses to infer agent {missing}: {beta.reason}")
+        weights[i, known] += weights[i, missing] * beta
+        weights[i, missing] = 0.0
+    np.fill_diagonal(weights, 0.0)
+    np.fill_diagonal(weights, -weights.sum(axis=1))
+    return weights
+
+
+# -- the checker -----------------------------------------------------------------------------------
 
 def check_formation(f: Formation, tol: float = DEFAULT_TOL) -> list[Failure]:
     """Every failed condition of the module docstring; an empty list means the formation is valid."""
@@ -267,7 +348,7 @@ def _check_structure(f: Formation) -> None:
         if not 0 <= radio_id <= MAX_RADIO_ID:
             raise FormationError(f"ids[{k}]", f"radio id must be in [0, {MAX_RADIO_ID}], got {radio_id}")
         if radio_id in f.ids[:k]:
-            raise FormationError(f"ids[{k}]", f"duplicate radio id 0x{radio_id:02X}")
+            raise FormationError(f"ids[{k}]", f"duplicate radio id {agent_name(radio_id)}")
     for k, leader in enumerate(f.leaders):
         if not 0 <= leader < n:
             raise FormationError(f"leaders[{k}]", f"{leader} is not an agent index (N = {n})")
@@ -385,12 +466,18 @@ def _values(values: npt.ArrayLike) -> str:
 
 __all__ = [
     "DEFAULT_TOL",
+    "RAL_COND_MAX",
+    "RAL_SPAN_TOL",
     "Failure",
     "Formation",
     "FormationError",
     "RalCase",
+    "RalRefusal",
     "check_formation",
     "load_formation",
     "ral_cases",
+    "ral_coefficients",
+    "ral_refusal",
+    "ral_weights",
     "validate_formation",
 ]

@@ -35,8 +35,8 @@ from typing import Final, Literal
 import numpy as np
 import numpy.typing as npt
 
-from emulator.afc import FloatArray
 from emulator.formation import Formation
+from emulator.types import FloatArray, Vec3
 
 EventKind = Literal["drift", "silent", "resume"]
 _EVENT_KINDS: Final = ("drift", "silent", "resume")
@@ -82,7 +82,7 @@ class AgentEvent:
     t_s: float
     agent: int
     kind: EventKind
-    velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    velocity: Vec3 = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         if self.kind not in _EVENT_KINDS:
@@ -231,14 +231,14 @@ class Swarm:
         """N x 3 true positions at the latest ``step_to`` time."""
         return np.array([self.position(i) for i in range(self._n)])
 
-    def position(self, index: int) -> tuple[float, float, float]:
+    def position(self, index: int) -> Vec3:
         """The true position of agent ``index`` at the latest ``step_to`` time."""
         if not 0 <= index < self._n:
             raise ValueError(f"index: {index} is not an agent index (N = {self._n})")
         b, h = self._bodies[index], self._t_now - self._t
         return (b.px + b.vx * h, b.py + b.vy * h, b.pz + b.vz * h)
 
-    def broadcast(self, index: int, t_s: float) -> tuple[float, float, float] | None:
+    def broadcast(self, index: int, t_s: float) -> Vec3 | None:
         """The position emulated agent ``index`` sends in its P2P frame at ``t_s``: its estimate
         (truth + estimate error), or None while it is silent."""
         if index == self._dut or not 0 <= index < self._n:

@@ -43,12 +43,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, TypeVar, cast
 
-from emulator.anchors import AnchorLayout, check_keys, integer, load_anchor_layout, read_fixture, text, vector
-from emulator.channel import ChannelParams, _number, agent_name
+from emulator.anchors import AnchorLayout, load_anchor_layout
+from emulator.channel import ChannelParams
 from emulator.clock import ClockParams
+from emulator.device import DeviceId, agent_name
 from emulator.errors import FixtureError
+from emulator.fixture import check_keys, integer, number, read_fixture, text, vector
 from emulator.formation import Formation, load_formation
 from emulator.neighbours import AgentEvent, EventKind, SwarmParams
+from emulator.types import Vec3
 
 Mode = Literal["p2p", "hybrid"]
 Positioning = Literal["uwb", "ideal"]
@@ -66,7 +69,7 @@ class DutSpec:
 
     index: int
     radio_id: int
-    start: tuple[float, float, float]
+    start: Vec3
     mode: Mode = "p2p"
     ral: bool = False
     missing_timeout_s: float = 0.0
@@ -102,7 +105,7 @@ class Scenario:
     duration_s: float
     anchors: AnchorLayout
     formation: Formation
-    starts: tuple[tuple[float, float, float], ...]
+    starts: tuple[Vec3, ...]
     present: tuple[int, ...]
     dut: DutSpec
     swarm: SwarmParams
@@ -215,17 +218,17 @@ def _table(value: object, path: str, where: str) -> dict[str, Any]:
 
 
 def _positive(value: object, path: str, where: str) -> float:
-    number = _number(value, path, where)
-    if number <= 0.0:
-        raise FixtureError(path, where, f"must be > 0, got {number}")
-    return number
+    result = number(value, path, where)
+    if result <= 0.0:
+        raise FixtureError(path, where, f"must be > 0, got {result}")
+    return result
 
 
 def _non_negative(value: object, path: str, where: str) -> float:
-    number = _number(value, path, where)
-    if number < 0.0:
-        raise FixtureError(path, where, f"must be >= 0, got {number}")
-    return number
+    result = number(value, path, where)
+    if result < 0.0:
+        raise FixtureError(path, where, f"must be >= 0, got {result}")
+    return result
 
 
 def _boolean(value: object, path: str, where: str) -> bool:
@@ -241,12 +244,12 @@ def _choice(value: object, path: str, where: str, options: tuple[str, ...]) -> s
     return value
 
 
-def _position(value: object, path: str, where: str) -> tuple[float, float, float]:
+def _position(value: object, path: str, where: str) -> Vec3:
     x, y, z = vector(value, path, where, 3)
     return (x, y, z)
 
 
-def _starts(value: object, path: str, count: int) -> tuple[tuple[float, float, float], ...]:
+def _starts(value: object, path: str, count: int) -> tuple[Vec3, ...]:
     if not isinstance(value, list) or len(value) != count:
         got = f"{len(value)} entries" if isinstance(value, list) else type(value).__name__
         raise FixtureError(path, "starts", f"must list one [x, y, z] per formation agent ({count}), "
@@ -259,19 +262,19 @@ def _agent(value: object, path: str, where: str, formation: Formation) -> int:
     count = len(formation.ids)
     if isinstance(value, str):
         try:
-            radio_id = int(value, 16) if value.lower().startswith("0x") else -1
+            device = DeviceId.parse(value)
         except ValueError:
-            radio_id = -1
-        if radio_id not in formation.ids:
+            device = None
+        if device is None or device.kind != "agent" or device.id not in formation.ids:
             ids = ", ".join(agent_name(i) for i in formation.ids)
             raise FixtureError(path, where, f"{value!r} is not a radio id of formation {formation.name!r} "
                                             f"({ids})")
-        return formation.ids.index(radio_id)
+        return formation.ids.index(device.id)
     return integer(value, path, where, 0, count - 1)
 
 
 def _dut(table: dict[str, Any], path: str, formation: Formation,
-         starts: tuple[tuple[float, float, float], ...], duration: float) -> DutSpec:
+         starts: tuple[Vec3, ...], duration: float) -> DutSpec:
     check_keys(table, path, "dut", ("agent",), ("start", "mode", "ral", "missing_timeout_s", "positioning",
                                                 "missing_agent", "missing_from_s"))
     index = _agent(table["agent"], path, "dut.agent", formation)
@@ -290,7 +293,7 @@ def _dut(table: dict[str, Any], path: str, formation: Formation,
         missing_agent = _agent(table["missing_agent"], path, "dut.missing_agent", formation)
         if missing_agent == index:
             raise FixtureError(path, "dut.missing_agent", "is the DUT itself")
-        missing_from = _number(table["missing_from_s"], path, "dut.missing_from_s")
+        missing_from = number(table["missing_from_s"], path, "dut.missing_from_s")
         if not 0.0 <= missing_from <= duration:
             raise FixtureError(path, "dut.missing_from_s",
                                f"must be within [0, duration_s] = [0, {duration}]")
@@ -336,7 +339,7 @@ def _numbers_dataclass(cls: type[T], table: dict[str, Any], path: str, where: st
     """A dataclass whose fields are all numbers, from a table; its own ValueError names the field."""
     fields = [f.name for f in dataclasses.fields(cls)]  # type: ignore[arg-type]
     check_keys(table, path, where, (), fields)
-    values = {key: _number(value, path, f"{where}.{key}") for key, value in table.items()}
+    values = {key: number(value, path, f"{where}.{key}") for key, value in table.items()}
     try:
         return cls(**values)
     except ValueError as error:
@@ -353,7 +356,7 @@ def _events(value: object, path: str, formation: Formation, dut_index: int, pres
         where = f"event[{k}]"
         table = _table(item, path, where)
         check_keys(table, path, where, ("t_s", "agent", "kind"), ("velocity",))
-        t_s = _number(table["t_s"], path, f"{where}.t_s")
+        t_s = number(table["t_s"], path, f"{where}.t_s")
         if not 0.0 <= t_s <= duration:
             raise FixtureError(path, f"{where}.t_s", f"must be within [0, duration_s] = [0, {duration}], "
                                                      f"got {t_s}")

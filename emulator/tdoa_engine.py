@@ -45,7 +45,8 @@ from emulator.codecs.mac import anchor_address
 from emulator.codecs.tdoa2 import ANCHOR_COUNT, Tdoa2Packet
 from emulator.codecs.tdoa3 import Tdoa3Packet
 from emulator.constants import DW_TICK_HZ, MASK32, MASK40, SPEED_OF_LIGHT
-from emulator.tdoa_storage import AnchorSlot, AnchorStorage, Position
+from emulator.tdoa_storage import AnchorSlot, AnchorStorage
+from emulator.types import Vec3
 
 MEASUREMENT_NOISE_STD = 0.15
 """``TDOA_ENGINE_MEASUREMENT_NOISE_STD`` and the default of the ``tdoa3.stddev`` param, metres."""
@@ -63,7 +64,7 @@ class TdoaMeasurement:
     """
 
     anchor_ids: tuple[int, int]
-    anchor_positions: tuple[Position, Position]
+    anchor_positions: tuple[Vec3, Vec3]
     distance_diff: float
     """d(T, An) - d(T, Ar), metres."""
     std_dev: float

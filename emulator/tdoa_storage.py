@@ -17,6 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from emulator.clock_correction import ClockCorrection
+from emulator.types import Vec3
 
 ANCHOR_STORAGE_COUNT = 16
 REMOTE_ANCHOR_DATA_COUNT = 16
@@ -25,8 +26,6 @@ REMOTE_DATA_VALIDITY_MS = 30
 TOF_VALIDITY_MS = 2000
 POSITION_VALIDITY_MS = 2000
 _NEVER = 0xFFFFFFFF
-
-Position = tuple[float, float, float]
 
 
 @dataclass
@@ -75,7 +74,7 @@ class AnchorSlot:
         self.seq = 0
         self.last_update_ms = 0
         self.clock = ClockCorrection()
-        self.position: Position = (0.0, 0.0, 0.0)
+        self.position: Vec3 = (0.0, 0.0, 0.0)
         self.position_ms = 0
         self.remote_rx = [_Row() for _ in range(REMOTE_ANCHOR_DATA_COUNT)]
         self.remote_tof = [_Row() for _ in range(TOF_PER_ANCHOR_COUNT)]
@@ -111,11 +110,11 @@ class AnchorSlot:
         row = _valid_row(self.remote_tof, remote_id, now_ms)
         return 0 if row is None else row.value
 
-    def set_position(self, position: Position, now_ms: int) -> None:
+    def set_position(self, position: Vec3, now_ms: int) -> None:
         self.position = position
         self.position_ms = now_ms
 
-    def position_at(self, now_ms: int) -> Position | None:
+    def position_at(self, now_ms: int) -> Vec3 | None:
         """The position if stored less than 2 s ago, else None.
 
         Like the original's signed comparison, a never-set position (time 0) counts as fresh

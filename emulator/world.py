@@ -58,9 +58,6 @@ from emulator.channel import (
     Draws,
     Link,
     Purpose,
-    agent_name,
-    anchor_name,
-    device_code,
     generator,
 )
 from emulator.clock import ClockState, Dw1000Clock, round_half_even
@@ -69,8 +66,10 @@ from emulator.codecs.p2p import P2pFrame
 from emulator.codecs.pack import Remote, pack_p2p_frame
 from emulator.codecs.tdoa3 import Tdoa3Packet
 from emulator.constants import ANTENNA_DELAY_TICKS, MASK40, SPEED_OF_LIGHT
+from emulator.device import DeviceId, agent_name
 from emulator.neighbours import Swarm
 from emulator.scenario import Scenario
+from emulator.types import Vec3
 
 WARMUP_S: Final = 3.0
 """Anchors run this long before t = 0: list updates (1 s), clock correction and ToF need it."""
@@ -122,8 +121,8 @@ class Truth:
     """Ground truth at ``t_s``: true positions and each device's clock state."""
 
     t_s: float
-    agents: dict[str, tuple[float, float, float]]
-    anchors: dict[str, tuple[float, float, float]]
+    agents: dict[str, Vec3]
+    anchors: dict[str, Vec3]
     clocks: dict[str, ClockState]
 
 
@@ -152,8 +151,7 @@ class _Device:
 
     __slots__ = ("agent", "jitter", "listeners", "name", "position", "radio", "sent", "thesis")
 
-    def __init__(self, name: str, position: tuple[float, float, float], radio: AnchorRadio | None,
-                 agent: int) -> None:
+    def __init__(self, name: str, position: Vec3, radio: AnchorRadio | None, agent: int) -> None:
         self.name = name
         self.position: tuple[float, ...] = position
         """True position (anchors: fixed; agents: as of the latest refresh, the DUT's at its latest use).
@@ -215,7 +213,7 @@ class _OnAir:
         self.tx_time = 0
         self.remotes: tuple[Remote, ...] = ()
         """A TDoA3 frame's remote entries (each receiving anchor reads the one about itself)."""
-        self.position: tuple[float, float, float] | None = None
+        self.position: Vec3 | None = None
         """A P2P frame's position, for the emulated agents."""
         self.sender_index = -1
         """The sender's agent index when it is an agent, else -1."""
@@ -282,7 +280,7 @@ class World:
         self._other_listeners = tuple(dict.fromkeys((*self._anchors, *self._emulated_names, *self._observed)))
         self._shr = self.params.shr_s
         self._dut_moves = dut_position is not None
-        self._dut_set: tuple[float, float, float] | None = None
+        self._dut_set: Vec3 | None = None
         for name in self._clocks:
             self._stats.received[name] = 0
         self._lost_bernoulli = self._lost_burst = self._lost_collision = self._lost_half_duplex = 0
@@ -297,8 +295,8 @@ class World:
     def _build_anchors(self) -> None:
         clocks = self.scenario.clocks
         for spec in self.scenario.anchors.anchors:
-            name = anchor_name(spec.id)
-            code = device_code(name)
+            identity = DeviceId("anchor", spec.id)
+            name, code = identity.name, identity.code
             clock = Dw1000Clock.draw(generator(self.seed, Purpose.CLOCK, code), clocks, start_s=-WARMUP_S)
             boot = -WARMUP_S + float(generator(self.seed, Purpose.ANCHOR_SCHEDULE, code, 0).uniform(0.0, 1.0))
             radio = AnchorRadio(spec.id, spec.position, clock, boot,
@@ -320,7 +318,7 @@ class World:
         self._thesis: list[tuple[_Device, _ThesisAgent]] = []
         self._agents: list[_Device] = []
         for name, index in self._agent_index.items():
-            code = device_code(name)
+            code = DeviceId("agent", self._radio_ids[index]).code
             self._clocks[name] = Dw1000Clock.draw(generator(self.seed, Purpose.CLOCK, code), sc.clocks,
                                                   start_s=-WARMUP_S)
             self._agents.append(_Device(name, sc.starts[index], None, index))
@@ -330,7 +328,7 @@ class World:
         jitter_s = sc.p2p.jitter_s
         for name in self._emulated_names:
             device = self._device[name]
-            rng = generator(self.seed, Purpose.P2P_SCHEDULE, device_code(name))
+            rng = generator(self.seed, Purpose.P2P_SCHEDULE, DeviceId.parse(name).code)
             if sc.p2p.policy == "thesis":
                 device.thesis = _ThesisAgent(rng)
                 self._thesis.append((device, device.thesis))
@@ -384,10 +382,10 @@ class World:
         clocks = {name: clock.state(t) for name, clock in self._clocks.items()}
         return Truth(t, self.agent_positions(), anchors, clocks)
 
-    def agent_positions(self) -> dict[str, tuple[float, float, float]]:
+    def agent_positions(self) -> dict[str, Vec3]:
         """True positions of the agents at :attr:`now_s` (``truth().agents``, without the clock states)."""
         self._refresh_agents(self._now)
-        return {device.name: cast(tuple[float, float, float], device.position) for device in self._agents}
+        return {device.name: cast(Vec3, device.position) for device in self._agents}
 
     def advance(self, t_end_s: float) -> list[Reception]:
         """Run the world to ``t_end_s``; the observed receptions with t_s in (now, t_end], in time order."""
@@ -619,7 +617,7 @@ def _uniform_draws(rng: np.random.Generator, half_width: float) -> Draws:
     return Draws(lambda n: rng.uniform(-half_width, half_width, n))
 
 
-def _xyz(position: Sequence[float]) -> tuple[float, float, float]:
+def _xyz(position: Sequence[float]) -> Vec3:
     if len(position) != 3:
         raise ValueError(f"dut_position: must return (x, y, z), got {position!r}")
     return (float(position[0]), float(position[1]), float(position[2]))

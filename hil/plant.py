@@ -29,16 +29,16 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from emulator.neighbours import SwarmParams
+from emulator.types import Vec3
 from hil.link import frames as lf
 
 HISTORY_S = 2.0
 """How far back :meth:`Plant.position` can answer (the world asks up to a few ms back)."""
 _EPS = 1e-9
 
-Vec3 = tuple[float, float, float]
-"""World-frame vector. The plant works on plain floats: every operation is elementwise, so the
-results are bit for bit those of the same arithmetic on numpy arrays, several times faster for
-three components (the world asks for the DUT's position at every reception)."""
+# The plant works on plain floats (Vec3): every operation is elementwise, so the results are bit for
+# bit those of the same arithmetic on numpy arrays, several times faster for three components (the
+# world asks for the DUT's position at every reception).
 
 
 def lag_coefficients(tau_s: float, h: float) -> tuple[float, float]:

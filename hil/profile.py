@@ -36,8 +36,8 @@ from types import ModuleType
 import numpy as np
 
 from emulator.scenario import load_scenario
+from emulator.types import FloatArray
 from emulator.world import World, WorldStats
-from hil.budgets.metrics import FloatArray
 from hil.dut.sitl import build_sitl
 from hil.profile_plot import plot_fig_3_10
 from hil.recording import Recording

@@ -33,6 +33,7 @@ from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from emulator.device import agent_name
 from emulator.errors import FixtureError
 from emulator.scenario import Scenario, load_scenario
 from emulator.world import World, WorldStats
@@ -198,8 +199,8 @@ class _Loop:
         sc, dut = self.scenario, self.dut
         hello = self.scheduler.start()
         if hello.radio_id != sc.dut.radio_id:
-            raise DutLinkLostError(0.0, f"the DUT's radio id is 0x{hello.radio_id:02x}, the scenario's DUT "
-                                        f"is {sc.dut.name}")
+            raise DutLinkLostError(0.0, f"the DUT's radio id is {agent_name(hello.radio_id)}, the scenario's "
+                                        f"DUT is {sc.dut.name}")
         result = self.scheduler.table(blob)
         if result.status != 0:
             raise DutLinkLostError(0.0, f"the DUT rejected the formation table (status {result.status})")

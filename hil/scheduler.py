@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from typing import TypeVar
 
 from emulator.constants import MASK32
+from emulator.types import Vec3
 from emulator.world import Reception
 from hil.dut.base import DutLinkLostError
 from hil.link import frames as lf
@@ -42,7 +43,7 @@ JITTER_LIMIT_US = 2000.0
 """Real-time send jitter above which the bench fell behind (a 500 us TX delay is the P2P scale)."""
 CAPS = int(lf.Cap.TX_MIRROR | lf.Cap.SETPOINT)
 
-IdealState = tuple[lf.Vec3, lf.Vec3]
+IdealState = tuple[Vec3, Vec3]
 """(position, velocity) of the DUT for IDEAL_POS."""
 Alive = Callable[[], str | None]
 R = TypeVar("R")

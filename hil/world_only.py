@@ -12,6 +12,7 @@ import time
 from collections import Counter
 from collections.abc import Callable
 
+from emulator.device import DeviceId
 from emulator.scenario import Scenario
 from emulator.world import World
 
@@ -28,18 +29,19 @@ def run_world_only(scenario: Scenario, seed: int | None, progress: Callable[[flo
     for k in range(1, steps + 1):
         t = min(scenario.duration_s, k * WINDOW_S)
         for reception in world.advance(t):
-            received["P2P" if reception.sender.startswith("0x") else "TDoA3"] += 1
+            received["P2P" if DeviceId.parse(reception.sender).kind == "agent" else "TDoA3"] += 1
         progress(t, scenario.duration_s)
     wall = time.perf_counter() - started
     stats = world.stats
-    sent_anchor = sum(n for d, n in stats.frames_sent.items() if d.startswith("A"))
-    sent_agent = sum(n for d, n in stats.frames_sent.items() if d.startswith("0x"))
+    sent = Counter({"anchor": 0, "agent": 0})
+    for name, count in stats.frames_sent.items():
+        sent[DeviceId.parse(name).kind] += count
     losses = ", ".join(f"{cause} {count}" for cause, count in stats.losses.items())
     label = scenario.name + (f"/{scenario.variant}" if scenario.variant else "")
     return "\n".join((
         f"{label}: {scenario.duration_s:g} s of virtual time in {wall:.2f} s of host time "
         f"(real-time factor {scenario.duration_s / wall:.0f}x)",
-        f"  frames sent (warm-up included): anchors {sent_anchor}, emulated drones {sent_agent}",
+        f"  frames sent (warm-up included): anchors {sent['anchor']}, emulated drones {sent['agent']}",
         f"  received by the DUT's radio at {scenario.dut.name}: TDoA3 {received['TDoA3']}, "
         f"P2P {received['P2P']}",
         f"  receptions lost at all listeners: {losses}",

@@ -46,6 +46,7 @@ from emulator.codecs.mac import (
     MacHeader,
 )
 from emulator.errors import DecodeError
+from emulator.types import Vec3
 
 LPP_HEADER_SHORT = 0xF0
 LPP_TYPE_ANCHOR_POSITION = 0x01
@@ -72,7 +73,7 @@ _UWB_POWER = struct.Struct("<BI")
 class LppAnchorPosition:
     """Type 0x01: set (or, appended to TDoA packets, announce) the anchor position, metres."""
 
-    position: tuple[float, float, float]
+    position: Vec3
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,7 +127,7 @@ def pack_position(position: Sequence[float], field: str) -> bytes:
         raise
 
 
-def decode_appended_position(payload: bytes, offset: int, prefix: str) -> tuple[float, float, float] | None:
+def decode_appended_position(payload: bytes, offset: int, prefix: str) -> Vec3 | None:
     """The position LPP after a TDoA packet's range data at ``offset``, or None if nothing follows.
 
     The tag parses LPP only if bytes remain, checks header 0xF0 and type 0x01 and ignores the
@@ -210,7 +211,7 @@ def _single_byte(payload: bytes, field: str) -> int:
     return payload[2]
 
 
-def _unpack_xyz(payload: bytes, offset: int, field: str) -> tuple[float, float, float]:
+def _unpack_xyz(payload: bytes, offset: int, field: str) -> Vec3:
     need(payload, offset, _XYZ.size, field)
     check_end(payload, offset + _XYZ.size, field)
     x, y, z = _XYZ.unpack_from(payload, offset)

@@ -34,6 +34,7 @@ from emulator.codecs.mac import MAC_HEADER_LEN
 from emulator.codecs.pack import SHORT_P2P
 from emulator.codecs.pack import pack_p2p_frame as pack_frame
 from emulator.errors import DecodeError
+from emulator.types import Vec3
 
 FRAME_LEN = 35
 
@@ -47,7 +48,7 @@ class P2pFrame:
     """One P2P broadcast: radio id of the sender (low byte of its address) and its position (m)."""
 
     sender_id: int
-    position: tuple[float, float, float]
+    position: Vec3
 
 
 def encode_frame(frame: P2pFrame) -> bytes:

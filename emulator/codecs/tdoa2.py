@@ -25,6 +25,7 @@ from emulator.codecs._fields import check_uint, need
 from emulator.codecs.lpp import decode_appended_position, pack_position
 from emulator.codecs.mac import anchor_header_bytes
 from emulator.errors import DecodeError
+from emulator.types import Vec3
 
 PACKET_TYPE_TDOA2 = 0x22
 ANCHOR_COUNT = 8
@@ -40,7 +41,7 @@ class Tdoa2Packet:
     seqs: tuple[int, ...]
     timestamps: tuple[int, ...]
     distances: tuple[int, ...]
-    position: tuple[float, float, float] | None = None
+    position: Vec3 | None = None
 
 
 def encode_payload(packet: Tdoa2Packet) -> bytes:

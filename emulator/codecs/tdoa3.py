@@ -35,6 +35,7 @@ from emulator.codecs.lpp import decode_appended_position
 from emulator.codecs.mac import anchor_header_bytes
 from emulator.codecs.pack import HAS_DISTANCE, PACKET_TYPE_TDOA3, REMOTE_MAX_COUNT, Remote, pack_tdoa3_payload
 from emulator.errors import DecodeError
+from emulator.types import Vec3
 
 _HEADER = struct.Struct("<BBIB")
 _SHORT = struct.Struct("<BBI")
@@ -63,7 +64,7 @@ class Tdoa3Packet:
     seq: int
     tx_time: int
     remotes: tuple[RemoteEntry, ...] = ()
-    position: tuple[float, float, float] | None = None
+    position: Vec3 | None = None
 
 
 def encode_payload(packet: Tdoa3Packet) -> bytes:
@@ -78,7 +79,7 @@ def encode_frame(anchor_id: int, packet: Tdoa3Packet) -> bytes:
 
 
 def pack_frame(anchor_id: int, seq: int, tx_time: int, remotes: Sequence[Remote],
-               position: tuple[float, float, float] | None) -> bytes:
+               position: Vec3 | None) -> bytes:
     """:func:`encode_frame` from plain values."""
     return anchor_header_bytes(anchor_id) + pack_tdoa3_payload(seq, tx_time, remotes, position)
 

@@ -25,9 +25,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
-from emulator.anchors import check_keys, integer, text
-from emulator.channel import _number as number
 from emulator.errors import FixtureError
+from emulator.fixture import check_keys, integer, number, text
 
 SIZE_NAMES = ("core_flash", "core_ram")
 _KEYS = ("name", "limit", "first_measurement", "rationale", "source")

@@ -19,12 +19,11 @@ from functools import cached_property
 import numpy as np
 import numpy.typing as npt
 
+from emulator.types import FloatArray
 from hil.budgets import metrics as m
 from hil.budgets.spec import Budget, Window, applicable
 from hil.recording.reader import Recording
 from hil.recording.writer import Recorder
-
-FloatArray = m.FloatArray
 
 SIGNALS: Mapping[str, str] = {
     "control_rate": "fc.controlRate",

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-FloatArray = npt.NDArray[np.float64]
+from emulator.types import FloatArray
 
 AXES: dict[str, tuple[int, ...]] = {"xy": (0, 1), "xyz": (0, 1, 2)}
 """Axis selections a position metric may use: the plane of a d = 2 formation, or all three."""

@@ -27,9 +27,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from emulator.anchors import check_keys, integer, text
-from emulator.channel import _number as number
 from emulator.errors import FixtureError
+from emulator.fixture import check_keys, integer, number, text
 from hil.budgets.metrics import AXES
 
 DEFAULT_BUDGET_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "budgets"

@@ -22,6 +22,7 @@ from emulator.codecs.lpp import LPP_HEADER_SHORT, LPP_TYPE_ANCHOR_POSITION
 from emulator.codecs.mac import MAC_HEADER_LEN, MacHeader, anchor_header_bytes, cf_address
 from emulator.codecs.tdoa3 import PACKET_TYPE_TDOA3
 from emulator.errors import DecodeError
+from emulator.types import Vec3
 
 LINK_VERSION = 2
 MTU = 30
@@ -102,8 +103,6 @@ class SetpointKind(enum.IntEnum):
     POSITION = 1
     VELOCITY = 2
 
-
-Vec3 = tuple[float, float, float]
 
 # --- messages, bench to DUT (§4) -----------------------------------------------------------------
 

@@ -34,10 +34,9 @@ from mcap.summary import Summary
 from mcap.writer import MCAP0_MAGIC
 from mcap_protobuf.decoder import DecoderFactory
 
+from emulator.types import FloatArray
 from hil.recording import schema as s
 from hil.recording.writer import PROVENANCE_KEYS
-
-FloatArray = npt.NDArray[np.float64]
 
 _DATA_END_SIZE = 1 + 8 + 4
 """DataEnd record: opcode, length, data section CRC."""

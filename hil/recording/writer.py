@@ -29,7 +29,7 @@ from pathlib import Path
 from types import FrameType, TracebackType
 from typing import IO, Any, cast
 
-from emulator.channel import agent_name, anchor_name
+from emulator.device import DeviceId, DeviceKind, agent_name
 from hil.recording import schema as s
 from hil.recording import writer_process as wp
 from hil.recording.mcapfile import RecordInputError, claim_part, part_path
@@ -55,7 +55,6 @@ MAX_FRAME_BYTES = 1023
 BROADCAST = "*"
 """``receiver`` of a frame the DUT transmitted: every agent in range may hear it."""
 
-_HEX_ID = re.compile(r"0x[0-9A-Fa-f]{2}")
 _IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 _LOG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*")
 
@@ -212,29 +211,26 @@ def _vector(field: str, value: object, finite: bool, sizes: tuple[int, ...] = (3
 
 
 @functools.lru_cache(maxsize=1024)
-def _is_agent(text: str) -> bool:
-    """True for an agent id exactly as emulator.channel.agent_name writes it ("0x26", "0x2A")."""
-    return _HEX_ID.fullmatch(text) is not None and agent_name(int(text, 16)) == text
+def _device_kind(text: str) -> DeviceKind | None:
+    """The kind of the device named exactly as emulator.device writes it ("A3", "0x26", "0x2A"), else None."""
+    try:
+        device = DeviceId.parse(text)
+    except ValueError:
+        return None
+    return device.kind if device.name == text else None
 
 
 def _agent(field: str, value: object) -> str:
     text = _text(field, value)
-    if not _is_agent(text):
+    if _device_kind(text) != "agent":
         raise RecordInputError(field, f"{text!r} is not an agent id such as {agent_name(0x2A)!r}")
     return text
-
-
-@functools.lru_cache(maxsize=1024)
-def _is_device(text: str) -> bool:
-    """True for an anchor (as emulator.channel.anchor_name writes it: "A3") or an agent id."""
-    is_anchor = text.startswith("A") and text[1:].isdigit() and anchor_name(int(text[1:])) == text
-    return is_anchor or _is_agent(text)
 
 
 def _device(field: str, value: object) -> str:
     """An anchor ("A3") or an agent id."""
     text = _text(field, value)
-    if not _is_device(text):
+    if _device_kind(text) is None:
         raise RecordInputError(
             field, f"{text!r} is neither an anchor such as 'A3' nor an agent such as '0x2A'"
         )

@@ -18,10 +18,12 @@ from pathlib import Path
 import numpy as np
 
 from emulator.anchors import load_anchor_layout
+from emulator.device import DeviceId
 from emulator.errors import FixtureError
 from emulator.formation import load_formation
+from emulator.types import FloatArray
 from hil.budgets.evaluate import SIGNALS, BudgetResult, MissingDataError, Run, evaluate
-from hil.budgets.metrics import FloatArray, as_xyz, in_window, rse
+from hil.budgets.metrics import as_xyz, in_window, rse
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budget_dir
 from hil.budgets.table import format_value
 from hil.recording.reader import Recording, RecordingError
@@ -103,7 +105,7 @@ def _content(run: Run, layout: Layout, axes: str, columns: Sequence[tables.Inter
         content.tracks.append(plots.Track(label, xyz[:, :2], xyz[keep, :2],
                                           None if target is None else (float(target[0]), float(target[1]))))
         if target is not None:
-            group = layout.roles.get(int(agent, 16), "Drones")
+            group = layout.roles.get(DeviceId.parse(agent).id, "Drones")
             content.rows.append(tables.formation_row(label, group, t, xyz, target, axes, columns))
             content.rse[label] = (t, rse(xyz, target, axes))
     estimate = _estimate(run)

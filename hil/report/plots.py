@@ -19,7 +19,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Ellipse
 
-from hil.budgets.metrics import FloatArray
+from emulator.types import FloatArray
 
 CONFIDENCE = 0.95
 CHI2_2DOF_95 = -2.0 * math.log(1.0 - CONFIDENCE)

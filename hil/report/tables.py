@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from emulator.types import FloatArray
 from hil.budgets import metrics as m
 from hil.budgets.evaluate import BudgetResult, Verdict
 from hil.budgets.table import HEADER, row
@@ -55,19 +56,19 @@ def intervals(duration_s: float, results: Sequence[BudgetResult]) -> list[Interv
     return found
 
 
-def _inside(t: m.FloatArray, interval: Interval) -> npt.NDArray[np.bool_]:
+def _inside(t: FloatArray, interval: Interval) -> npt.NDArray[np.bool_]:
     return m.in_window(t, interval.from_s, interval.to_s)
 
 
-def formation_row(label: str, group: str, t: m.FloatArray, xyz: m.FloatArray, target: m.FloatArray,
+def formation_row(label: str, group: str, t: FloatArray, xyz: FloatArray, target: FloatArray,
                   axes: str, columns: Sequence[Interval]) -> RmseRow:
     """RMSE of true positions against the target, per interval."""
     errors = m.rse(xyz, target, axes)
     return RmseRow(label, group, tuple(m.rmse(errors[_inside(t, c)]).value for c in columns))
 
 
-def estimate_row(label: str, t_est: m.FloatArray, est: m.FloatArray, t_truth: m.FloatArray,
-                 truth: m.FloatArray, axes: str, columns: Sequence[Interval]) -> RmseRow:
+def estimate_row(label: str, t_est: FloatArray, est: FloatArray, t_truth: FloatArray,
+                 truth: FloatArray, axes: str, columns: Sequence[Interval]) -> RmseRow:
     """RMSE of the DUT's estimate against its truth, per interval."""
     return RmseRow(label, "Estimate", tuple(
         m.tracking_rmse(t_est[keep], est[keep], t_truth, truth, axes).value

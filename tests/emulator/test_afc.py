@@ -8,16 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from emulator import afc
-from emulator.afc import (
-    RalRefusal,
-    follower_velocity,
-    leader_velocity,
-    ral_coefficients,
-    ral_infer,
-    ral_weights,
-)
-from emulator.formation import Formation, load_formation
+from emulator.afc import follower_velocity, leader_velocity, ral_infer
+from emulator.formation import Formation, RalRefusal, load_formation, ral_coefficients, ral_weights
 
 
 def integrate_followers(f: Formation, z: np.ndarray, seconds: float, dt: float,
@@ -180,7 +172,7 @@ def test_ill_conditioned_inference_is_refused(monkeypatch: pytest.MonkeyPatch) -
     z = five.targets()
     known = {j: z[j] for j in (0, 1, 2)}
     assert not isinstance(ral_infer(five, 4, 3, z[4], known), RalRefusal)
-    monkeypatch.setattr(afc, "RAL_COND_MAX", 10.0)  # drone 5's cond(H^T H) is 11.4
+    monkeypatch.setattr("emulator.formation.RAL_COND_MAX", 10.0)  # drone 5's cond(H^T H) is 11.4
     assert ral_infer(five, 4, 3, z[4], known) == RalRefusal("singular")
 
 

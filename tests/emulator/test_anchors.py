@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from emulator.anchors import FIXTURES, load_anchor_layout
+from emulator.anchors import load_anchor_layout
 from emulator.errors import FixtureError
+from emulator.fixture import FIXTURES
 
 GOOD = """\
 name = "two"

@@ -161,3 +161,9 @@ def test_channel_table_errors_name_the_field() -> None:
         ChannelParams.from_table({"loss_probability": 1.5}, "x.toml")
     with pytest.raises(ValueError, match=r"channel\.nlos\[0\]\.tx"):
         ChannelParams.from_table({"nlos": [{"tx": "B3", "rx": "A1", "bias_m": 0.1}]}, "x.toml")
+
+
+def test_nlos_links_name_devices_as_the_world_does() -> None:
+    params = ChannelParams.from_table({"nlos": [{"tx": "A2", "rx": "0x2a", "bias_m": 0.47}]}, "x.toml")
+    assert params.nlos == (NlosLink("A2", "0x2A", 0.47),)
+    assert Channel(params, 1).link("A2", "0x2A").bias_ticks == pytest.approx(0.47 / METERS_PER_TICK)

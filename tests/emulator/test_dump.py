@@ -11,6 +11,7 @@ import pytest
 from emulator.codecs import decode_frame
 from emulator.codecs.p2p import P2pFrame
 from emulator.codecs.tdoa3 import Tdoa3Packet
+from emulator.device import DeviceId, agent_name
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -37,9 +38,9 @@ def test_dump_writes_decodable_frames_and_truth_every_10_ms(tmp_path: Path) -> N
         body = decode_frame(bytes.fromhex(record["hex"])).body
         kinds.add(type(body))
         if isinstance(body, Tdoa3Packet):
-            assert record["sender"].startswith("A")
+            assert DeviceId.parse(record["sender"]).kind == "anchor"
         else:
-            assert isinstance(body, P2pFrame) and record["sender"] == f"0x{body.sender_id:02X}"
+            assert isinstance(body, P2pFrame) and record["sender"] == agent_name(body.sender_id)
     assert kinds == {Tdoa3Packet, P2pFrame}
     assert len(frames) > 100
     assert set(truths[0]["truth"]) == {"0x17", "0x18", "0x19", "0x20", "0x26"}

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from emulator import afc
-from emulator.anchors import FIXTURES
 from emulator.errors import FixtureError
-from emulator.formation import Formation, check_formation, load_formation, ral_cases
+from emulator.fixture import FIXTURES
+from emulator.formation import Formation, RalRefusal, check_formation, load_formation, ral_cases
 
 VALID = ("five", "seven", "square4")
 
@@ -178,7 +178,7 @@ def test_ill_conditioned_ral_is_infeasible(monkeypatch: pytest.MonkeyPatch) -> N
     five = load_formation("five")
     offsets = five.nominal[4] - five.nominal[[0, 1, 2]]
     assert np.linalg.cond(offsets.T @ offsets) == pytest.approx(11.4, abs=0.05)  # afc_math.md §6
-    monkeypatch.setattr(afc, "RAL_COND_MAX", 10.0)
+    monkeypatch.setattr("emulator.formation.RAL_COND_MAX", 10.0)
     found = check_formation(five)
     assert {failure.condition for failure in found} == {"ral_feasible"}
     assert any("agent 4 (0x26)" in failure.message and "singular" in failure.message for failure in found)
@@ -201,7 +201,7 @@ def test_ral_can_destabilise_and_the_checker_says_so() -> None:
         for i in (3, 5):
             known = {j: z[j] for j in formation.neighbours(i) if j != 4}
             inferred = afc.ral_infer(formation, i, 4, z[i], known)
-            assert not isinstance(inferred, afc.RalRefusal)
+            assert not isinstance(inferred, RalRefusal)
             velocities[i] = afc.follower_velocity(formation, i, z[i], {**known, 4: inferred})
         for i, velocity in velocities.items():
             z[i] = z[i] + 0.2 * velocity

@@ -21,6 +21,7 @@ from emulator.clock import ClockParams
 from emulator.codecs import decode_frame
 from emulator.codecs.tdoa3 import Tdoa3Packet
 from emulator.constants import DW_TICK_HZ, MASK32, MASK40, METERS_PER_TICK
+from emulator.device import anchor_name
 from emulator.scenario import Scenario, load_scenario
 from emulator.tdoa_engine import REMOTE_RX_MAX_AGE_MARGIN, TdoaEngine
 from emulator.world import Reception, World
@@ -120,7 +121,7 @@ def noise_free() -> tuple[Scenario, World, Fed]:
 def test_noise_free_stream_covers_drift_wraps_and_every_pair(noise_free: tuple[Scenario, World, Fed]) -> None:
     scenario, world, fed = noise_free
     ids = [a.id for a in scenario.anchors.anchors]
-    drifts = [world.truth().clocks[f"A{i}"].drift_ppm for i in ids]
+    drifts = [world.truth().clocks[anchor_name(i)].drift_ppm for i in ids]
     assert all(abs(d) <= 10.0 for d in drifts)
     assert max(drifts) - min(drifts) > 10.0
     wraps40 = [k for k in range(1, len(fed.rx_ticks)) if fed.rx_ticks[k] < fed.rx_ticks[k - 1]]

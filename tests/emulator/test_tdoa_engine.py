@@ -21,8 +21,8 @@ from emulator.codecs.tdoa2 import Tdoa2Packet
 from emulator.codecs.tdoa3 import RemoteEntry, Tdoa3Packet, encode_frame
 from emulator.constants import ANTENNA_DELAY_TICKS, DW_TICK_HZ, MASK32, MASK40, SPEED_OF_LIGHT
 from emulator.tdoa_engine import UPSTREAM_GEOMETRY_LIMIT, TdoaEngine, TdoaMeasurement
+from emulator.types import Vec3
 
-Vec = tuple[float, float, float]
 TICK_M = SPEED_OF_LIGHT / DW_TICK_HZ
 
 
@@ -43,8 +43,8 @@ class Clock:
 class Synth:
     """Anchors that hear each other and a static tag, all noise-free apart from rounding."""
 
-    anchors: dict[int, tuple[Vec, Clock]]
-    tag: Vec
+    anchors: dict[int, tuple[Vec3, Clock]]
+    tag: Vec3
     tag_clock: Clock
     seq: dict[int, int] = field(default_factory=dict)
     heard: dict[int, dict[int, tuple[int, int]]] = field(default_factory=dict)
@@ -75,7 +75,7 @@ class Synth:
         return math.dist(self.tag, self.anchors[an][0]) - math.dist(self.tag, self.anchors[ar][0])
 
 
-POSITIONS: dict[int, Vec] = {0: (0.0, 0.0, 0.2), 1: (4.0, 0.0, 2.8), 2: (4.0, 3.5, 0.2), 3: (0.0, 3.5, 2.8)}
+POSITIONS: dict[int, Vec3] = {0: (0.0, 0.0, 0.2), 1: (4.0, 0.0, 2.8), 2: (4.0, 3.5, 0.2), 3: (0.0, 3.5, 2.8)}
 DRIFTS = {0: 9.5, 1: -7.0, 2: 3.25, 3: -10.0}
 
 

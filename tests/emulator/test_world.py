@@ -16,6 +16,7 @@ from emulator.codecs.p2p import P2pFrame
 from emulator.codecs.p2p import encode_frame as encode_p2p
 from emulator.codecs.tdoa3 import Tdoa3Packet
 from emulator.constants import ANTENNA_DELAY_TICKS, DW_TICK_HZ, MASK32, SPEED_OF_LIGHT
+from emulator.device import DeviceId, anchor_name
 from emulator.errors import DecodeError
 from emulator.neighbours import AgentEvent
 from emulator.scenario import Scenario, load_scenario
@@ -82,16 +83,16 @@ def test_remote_entries_carry_tof_in_sender_ticks_with_k_and_every_packet_its_po
         rate = DW_TICK_HZ * (1 + world.truth().clocks[r.sender].drift_ppm * 1e-6)
         assert 1 <= len(packet.remotes) <= 7
         for entry in packet.remotes:
-            assert f"A{entry.anchor_id}" != r.sender
+            assert anchor_name(entry.anchor_id) != r.sender
             if entry.tof is not None:
                 with_tof += 1
-                d = math.dist(anchors[r.sender], anchors[f"A{entry.anchor_id}"])
+                d = math.dist(anchors[r.sender], anchors[anchor_name(entry.anchor_id)])
                 assert entry.tof == pytest.approx(d / SPEED_OF_LIGHT * rate + ANTENNA_DELAY_TICKS, abs=2.0)
     assert with_tof > 5 * len(packets)
 
 
 def _counts(world: World) -> dict[str, int]:
-    return {name: n for name, n in world.stats.frames_sent.items() if name.startswith("A")}
+    return {name: n for name, n in world.stats.frames_sent.items() if DeviceId.parse(name).kind == "anchor"}
 
 
 def _mean_anchor_rate(world: World) -> float:
@@ -206,7 +207,7 @@ def test_truth_and_clocks(ral: Scenario) -> None:
     world.advance(0.2)
     truth = world.truth()
     assert truth.t_s == 0.2
-    assert set(truth.anchors) == {f"A{i}" for i in range(8)}
+    assert set(truth.anchors) == {anchor_name(i) for i in range(8)}
     assert set(truth.agents) == {"0x17", "0x18", "0x19", "0x20", "0x26"}
     assert truth.agents["0x26"] == ral.dut.start
     for name, state in truth.clocks.items():
