@@ -13,6 +13,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from typing import Protocol
 
+from emulator.device import agent_name
 from emulator.scenario import Scenario
 from hil.dut.base import Configuration, DutInfo, DutLinkLostError, LogBlocks, LogCallback, Session
 
@@ -59,7 +60,7 @@ def configure(dut: Configurable, session: Session, scenario: Scenario, table: by
     block lacking some). A refusal raises DutLinkLostError at t = 0."""
     hello = session.start()
     if hello.radio_id != scenario.dut.radio_id:
-        raise DutLinkLostError(0.0, f"the DUT's radio id is 0x{hello.radio_id:02x}, the scenario's DUT "
+        raise DutLinkLostError(0.0, f"the DUT's radio id is {agent_name(hello.radio_id)}, the scenario's DUT "
                                     f"is {scenario.dut.name}")
     result = session.table(table)
     if result.status != 0:
