@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-# The control-rate profile (included by the top Makefile; issue 5, thesis §3.6.2 / Fig. 3.10).
+# The control-rate profile (included by the top Makefile; issue 5, thesis §3.6.2 / Fig. 3.10): the
+# package hil/profile/ behind `hil profile`.
 #
 #   make profile     sweep fixtures/scenarios/profile.toml on the SITL drone in lockstep (drones x
 #                    DUT mode x anchors x P2P TX policy, 2 worker processes), then write

@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* The harness's fixed inputs generated from the project's fixtures and emulator by gen_inputs.py
+/* The harness's fixed inputs generated from the project's fixtures and emulator by hil/pil/inputs.py
  * (build/fw/pil/pil_inputs.c); the 5-drone and 3-D formations come from fc_test_tables. */
 #ifndef PIL_INPUTS_H
 #define PIL_INPUTS_H

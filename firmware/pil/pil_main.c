@@ -1,5 +1,5 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* Output, one line each (the host parses the "PIL" lines; firmware/pil/pil_run.py):
+/* Output, one line each (the host parses the "PIL" lines; hil/pil/run.py):
  *   PIL begin icount_shift=<N> reps=<R> ticks_per_1000_insns=<168 * 2^N>
  *   PIL calibration insns=1000 ticks=<net ticks of 1000 NOPs>
  *   PIL overhead ticks=<window of an empty call>

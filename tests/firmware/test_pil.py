@@ -1,10 +1,11 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """PIL: the firmware core on QEMU's netduinoplus2 (STM32F405, Cortex-M4F) under -icount.
 
-`make pil` builds the harness (firmware/pil/), runs it under QEMU and prints the cost table with
-machine-readable "PIL <name> <value>" lines. The counts are instructions per call and deterministic,
-so the tests assert them: every count and the core's flash/RAM within fixtures/budgets/pil/pil.toml,
-and two runs giving identical lines. Also the budget loader's and output parser's error reporting.
+`make pil` builds the harness (firmware/pil/), runs it under QEMU (hil.pil.run) and prints the cost
+table with machine-readable "PIL <name> <value>" lines. The counts are instructions per call and
+deterministic, so the tests assert them: every count and the core's flash/RAM within
+fixtures/budgets/pil/pil.toml, and two runs giving identical lines. Also the budget loader's and
+output parser's error reporting.
 """
 
 from __future__ import annotations
@@ -12,19 +13,15 @@ from __future__ import annotations
 import re
 import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 from emulator.errors import FixtureError
+from hil.pil.budgets import PilBudgets, load_pil_budgets
+from hil.pil.run import PilError, parse_uart, qemu_command, run_qemu
 
 ROOT = Path(__file__).resolve().parents[2]
-sys.path.insert(0, str(ROOT / "firmware" / "pil"))
-
-from pil_budgets import PilBudgets, load_pil_budgets  # noqa: E402
-from pil_run import PilError, parse_uart, qemu_command, run_qemu  # noqa: E402
-
 BUDGETS = ROOT / "fixtures" / "budgets" / "pil" / "pil.toml"
 ELF = ROOT / "build" / "fw" / "pil" / "pil.elf"
 CORE_MHZ = 168

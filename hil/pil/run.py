@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Run the PIL harness under QEMU and report: cost per call, the core's flash/RAM, both vs budget.
+"""Run the PIL harness under QEMU and report: cost per call, the core's flash/RAM, both vs budget
+(``python -m hil.pil.run``, as firmware/pil/pil.mk runs it).
 
 QEMU (netduinoplus2, -icount shift=N,align=off,sleep=off) ends by itself through semihosting; the
 run is bounded by --timeout all the same. The harness's "PIL ..." lines on USART2 (the second
@@ -22,9 +23,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from pil_budgets import Limit, PilBudgets, load_pil_budgets
-
 from emulator.errors import FixtureError
+from hil.pil.budgets import Limit, PilBudgets, load_pil_budgets
 
 CORE_MHZ = 168
 _HEAD_KEYS = {"begin": ("icount_shift", "reps", "ticks_per_1000_insns"), "calibration": ("insns", "ticks"),

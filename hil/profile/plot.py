@@ -12,16 +12,13 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from hil.profile.rates import CellRates
 from hil.report.plots import _save
-
-if TYPE_CHECKING:
-    from hil.profile import CellRates
 
 THESIS: Mapping[str, Mapping[tuple[str, int], float]] = {
     "control_rate_hz": {("hybrid", 4): 1100.0, ("p2p", 4): 425.0, ("p2p", 1): 0.0},
