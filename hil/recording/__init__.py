@@ -2,8 +2,13 @@
 """MCAP recording of bench runs: the writer, the reader, crash recovery and trimming.
 
 The recording contract (topics, types, times, metadata) is in ``hil/recording/CONTRACT.md``.
+Modules: ``schema`` (the contract's names and protobuf types), ``writer`` (the ``Recorder``) with
+``checks`` (its input checks) and ``clocks`` (bench time, DUT clock mapping), ``writer_process``
+(the process that owns the file) and ``mcapfile`` (the MCAP file it writes), ``reader`` (the
+``Recording`` API) on ``mcapscan`` (the MCAP chunk scanner), ``recover`` and ``trim``.
 The names below are imported on first use, so that the recorder's writer process, which needs
-only ``mcapfile`` and ``schema``, starts without the reader's numpy. ``recover`` and ``trim`` are
+only ``mcapfile`` and ``schema``, starts without the reader's numpy
+(tests/hil/test_recording_writer_imports.py checks it). ``recover`` and ``trim`` are
 not among them: a function named like its module would be shadowed by the module once imported;
 import them from ``hil.recording.recover`` and ``hil.recording.trim``.
 """
@@ -14,19 +19,21 @@ import importlib
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from hil.recording.clocks import RunClock
     from hil.recording.mcapfile import RecordInputError
-    from hil.recording.reader import Recording, RecordingError
+    from hil.recording.mcapscan import RecordingError
+    from hil.recording.reader import Recording
     from hil.recording.recover import RecoveryReport
     from hil.recording.trim import TrimReport
-    from hil.recording.writer import Recorder, RunClock, install_sigterm_handler
+    from hil.recording.writer import Recorder, install_sigterm_handler
 
 _HOMES = {
     "RecordInputError": "mcapfile",
     "Recorder": "writer",
     "Recording": "reader",
-    "RecordingError": "reader",
+    "RecordingError": "mcapscan",
     "RecoveryReport": "recover",
-    "RunClock": "writer",
+    "RunClock": "clocks",
     "TrimReport": "trim",
     "install_sigterm_handler": "writer",
 }

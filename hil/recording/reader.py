@@ -9,47 +9,28 @@ decodes a topic only when asked (with the descriptors stored in the file), cachi
 (every record in file order, chunk CRCs checked; the statistics are counted while reading), so
 the run can judge its budgets before it finishes the file.
 Times are seconds of bench time since the run start: ``(log_time - wall0_ns) / 1e9``.
+The file's framing, CRCs and chunks are read by the scanner, ``mcapscan.py``; this module checks
+what the contract requires of them and decodes.
 """
 
 from __future__ import annotations
 
-import io
 import json
-import struct
-import zlib
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import lz4.frame
 import numpy as np
 import numpy.typing as npt
-import zstandard
-from mcap.data_stream import ReadDataStream
-from mcap.opcode import Opcode
-from mcap.reader import FOOTER_SIZE, SeekingReader
-from mcap.records import Attachment, Channel, Header, Metadata, Schema, Statistics
+from mcap.records import Attachment, Channel, Statistics
 from mcap.summary import Summary
-from mcap.writer import MCAP0_MAGIC
 from mcap_protobuf.decoder import DecoderFactory
 
 from hil.recording import schema as s
-from hil.recording.writer import PROVENANCE_KEYS
+from hil.recording.mcapscan import RecordingError, Topic, read_flushed, read_messages, read_summary, readonly
 
 FloatArray = npt.NDArray[np.float64]
-
-_DATA_END_SIZE = 1 + 8 + 4
-"""DataEnd record: opcode, length, data section CRC."""
-_FOOTER = struct.Struct("<BQQQI")
-_CHUNK_HEAD = struct.Struct("<BQQQQI")
-"""Chunk record up to its compression string: opcode, length, message start/end time, uncompressed
-size, uncompressed CRC."""
-_RECORD = struct.Struct("<BQ")
-_MESSAGE = struct.Struct("<HIQQ")
-_U32 = struct.Struct("<I")
-_U64 = struct.Struct("<Q")
-_DATA_END = struct.Struct("<BQI")
 
 SETPOINT_DTYPE = np.dtype(
     [
@@ -66,16 +47,6 @@ SETPOINT_DTYPE = np.dtype(
     ]
 )
 """One row of ``Recording.setpoints()``."""
-
-
-class RecordingError(ValueError):
-    """A recording is missing something the contract requires, or is damaged. Names the part."""
-
-    def __init__(self, path: Path, field: str, reason: str) -> None:
-        super().__init__(f"{path}: {field}: {reason}")
-        self.path = path
-        self.field = field
-        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -146,55 +117,6 @@ class TopicTimes:
     sequence: npt.NDArray[np.uint32]
 
 
-@dataclass(frozen=True)
-class _Topic:
-    channel: Channel
-    schema: Schema | None
-    log_time: npt.NDArray[np.int64]
-    publish_time: npt.NDArray[np.int64]
-    sequence: npt.NDArray[np.uint32]
-    data: list[bytes]
-
-
-def _readonly(array: npt.NDArray[Any]) -> npt.NDArray[Any]:
-    array.flags.writeable = False
-    return array
-
-
-def check_file(path: Path, data: bytes) -> None:
-    """Check that ``data`` is a finished MCAP with a summary and correct summary and data CRCs."""
-    magic = len(MCAP0_MAGIC)
-    if len(data) < 2 * magic + FOOTER_SIZE + _DATA_END_SIZE or not data.startswith(MCAP0_MAGIC):
-        raise RecordingError(path, "file", "not an MCAP file (bad magic or too short)")
-    if not data.endswith(MCAP0_MAGIC):
-        raise RecordingError(
-            path,
-            "footer",
-            "missing: the file was not finished (crashed or still being "
-            "written); recover it with `hil recover`",
-        )
-    footer_at = len(data) - magic - FOOTER_SIZE
-    opcode, _, summary_start, _, summary_crc = _FOOTER.unpack_from(data, footer_at)
-    if opcode != Opcode.FOOTER:
-        raise RecordingError(path, "footer", f"record at offset {footer_at} is not a footer")
-    if summary_start == 0:
-        raise RecordingError(path, "summary", "missing (the writer wrote no summary section)")
-    if not magic + _DATA_END_SIZE <= summary_start <= footer_at:
-        raise RecordingError(path, "footer", f"summary_start {summary_start} is outside the file")
-    if summary_crc == 0:
-        raise RecordingError(path, "summary CRC", "missing (written without CRCs)")
-    if zlib.crc32(data[summary_start : footer_at + _FOOTER.size - 4]) != summary_crc:
-        raise RecordingError(path, "summary CRC", "mismatch: the summary section is damaged")
-    data_end_at = summary_start - _DATA_END_SIZE
-    opcode, _, data_crc = _DATA_END.unpack_from(data, data_end_at)
-    if opcode != Opcode.DATA_END:
-        raise RecordingError(path, "data end", f"no DataEnd record before the summary (offset {data_end_at})")
-    if data_crc == 0:
-        raise RecordingError(path, "data CRC", "missing (written without enable_data_crcs)")
-    if zlib.crc32(data[:data_end_at]) != data_crc:
-        raise RecordingError(path, "data CRC", "mismatch: the data section is damaged")
-
-
 class Recording:
     """A validated, fully indexed bench recording. Create it with ``Recording.open(path)``."""
 
@@ -205,7 +127,7 @@ class Recording:
         summary: Summary,
         metadata: dict[str, dict[str, str]],
         attachments: dict[str, Attachment],
-        topics: dict[str, _Topic],
+        topics: dict[str, Topic],
     ) -> None:
         self.path = path
         self.library = header_library
@@ -226,21 +148,11 @@ class Recording:
             data = path.read_bytes()
         except OSError as error:
             raise RecordingError(path, "file", error.strerror or str(error)) from None
-        check_file(path, data)
-        reader = SeekingReader(io.BytesIO(data), validate_crcs=True)
-        try:
-            header = reader.get_header()
-            summary = reader.get_summary()
-            metadata = {record.name: dict(record.metadata) for record in reader.iter_metadata()}
-            attachments = {record.name: record for record in reader.iter_attachments()}
-        except Exception as error:  # mcap raises many types on damaged input; name the cause
-            raise RecordingError(path, "summary", f"unreadable: {type(error).__name__}: {error}") from None
-        if summary is None or summary.statistics is None:
-            raise RecordingError(path, "statistics", "missing from the summary")
+        header, summary, stats, metadata, attachments = read_summary(path, data)
         _check_channels(path, summary)
-        topics = _read_messages(path, data, summary, summary.statistics)
+        topics = read_messages(path, data, summary, stats)
         recording = cls(path, header.library, summary, metadata, attachments, topics)
-        _check_start(path, summary.statistics, recording.clock)
+        _check_start(path, stats, recording.clock)
         return recording
 
     @classmethod
@@ -252,14 +164,9 @@ class Recording:
             data = path.read_bytes()
         except OSError as error:
             raise RecordingError(path, "file", error.strerror or str(error)) from None
-        if not data.startswith(MCAP0_MAGIC):
-            raise RecordingError(path, "file", "not an MCAP file (bad magic)")
-        try:
-            header, summary, stats, metadata, attachments, columns = _read_flushed(path, data)
-        except (struct.error, KeyError, ValueError) as error:  # mcap's record readers raise these
-            raise RecordingError(path, "records", f"unreadable: {type(error).__name__}: {error}") from None
+        header, summary, stats, metadata, attachments, topics = read_flushed(path, data)
         _check_channels(path, summary)
-        recording = cls(path, header.library, summary, metadata, attachments, _topics(columns, summary))
+        recording = cls(path, header.library, summary, metadata, attachments, topics)
         _check_start(path, stats, recording.clock)
         return recording
 
@@ -295,7 +202,7 @@ class Recording:
         targets: dict[str, FloatArray] = {}
         for agent, text in self.metadata("formation").items():
             try:
-                targets[agent] = _readonly(np.array(json.loads(text), dtype=np.float64))
+                targets[agent] = readonly(np.array(json.loads(text), dtype=np.float64))
             except (ValueError, TypeError) as error:
                 raise RecordingError(
                     self.path, f"metadata formation.{agent}", f"not a JSON array: {error}"
@@ -320,7 +227,7 @@ class Recording:
         raw = self._topic(topic, "topic")
         wall0 = self.clock.wall0_ns
         return TopicTimes(
-            _readonly((raw.log_time - wall0) / 1e9), _readonly((raw.publish_time - wall0) / 1e9), raw.sequence
+            readonly((raw.log_time - wall0) / 1e9), readonly((raw.publish_time - wall0) / 1e9), raw.sequence
         )
 
     # -- topics -------------------------------------------------------------------------------
@@ -342,7 +249,7 @@ class Recording:
     def estimate(self) -> tuple[FloatArray, FloatArray]:
         """(t_s, xyz N x 3) of ``/dut/estimate`` (empty when the run did not publish it)."""
         if s.ESTIMATE not in self._topics:
-            return _readonly(np.empty(0)), _readonly(np.empty((0, 3)))
+            return readonly(np.empty(0)), readonly(np.empty((0, 3)))
         return self._poses(s.ESTIMATE)
 
     def log_blocks(self) -> list[str]:
@@ -366,7 +273,7 @@ class Recording:
                 for name, value in message.values.items():
                     columns[name][row] = value
             dut_ms = np.array([message.dut_time_ms for message in messages], dtype=np.uint32)
-            return self._t_s(topic), _readonly(dut_ms), {name: _readonly(c) for name, c in columns.items()}
+            return self._t_s(topic), readonly(dut_ms), {name: readonly(c) for name, c in columns.items()}
 
         result: tuple[FloatArray, npt.NDArray[np.uint32], dict[str, FloatArray]] = self._cached(topic, build)
         return result[0], result[1], dict(result[2])
@@ -381,7 +288,7 @@ class Recording:
             ]
             table = np.array(rows, dtype=SETPOINT_DTYPE)
             table["t_s"] = self._t_s(s.SETPOINT)
-            return _readonly(table)
+            return readonly(table)
 
         table: npt.NDArray[np.void] = self._cached(s.SETPOINT, build)
         return table
@@ -429,7 +336,7 @@ class Recording:
 
     # -- internals ----------------------------------------------------------------------------
 
-    def _topic(self, topic: str, field: str) -> _Topic:
+    def _topic(self, topic: str, field: str) -> Topic:
         raw = self._topics.get(topic)
         if raw is None:
             raise RecordingError(self.path, field, f"{topic!r} is not in this recording")
@@ -443,7 +350,7 @@ class Recording:
     def _t_s(self, topic: str) -> FloatArray:
         raw = self._topic(topic, "topic")
         times: FloatArray = self._cached(
-            f"t_s {topic}", lambda: _readonly((raw.log_time - self.clock.wall0_ns) / 1e9)
+            f"t_s {topic}", lambda: readonly((raw.log_time - self.clock.wall0_ns) / 1e9)
         )
         return times
 
@@ -466,7 +373,7 @@ class Recording:
                 [(m.pose.position.x, m.pose.position.y, m.pose.position.z) for m in self._decoded(topic)],
                 dtype=np.float64,
             ).reshape(-1, 3)
-            return self._t_s(topic), _readonly(xyz)
+            return self._t_s(topic), readonly(xyz)
 
         poses: tuple[FloatArray, FloatArray] = self._cached(topic, build)
         return poses
@@ -503,189 +410,6 @@ def _check_channels(path: Path, summary: Summary) -> None:
             )
 
 
-def _split_chunk(chunk: bytes) -> tuple[str, int, int, bytes]:
-    """(compression, uncompressed size, uncompressed CRC, compressed records) of a chunk record."""
-    opcode, _, _, _, size, crc = _CHUNK_HEAD.unpack_from(chunk, 0)
-    if opcode != Opcode.CHUNK:
-        raise ValueError(f"opcode {opcode:#04x} is not a chunk")
-    pos = _CHUNK_HEAD.size
-    (name_length,) = _U32.unpack_from(chunk, pos)
-    compression = chunk[pos + 4 : pos + 4 + name_length].decode("utf-8", "replace")
-    pos += 4 + name_length
-    (records_length,) = _U64.unpack_from(chunk, pos)
-    if pos + 8 + records_length > len(chunk):
-        raise ValueError(f"{records_length} bytes of records run past the chunk end")
-    return compression, size, crc, chunk[pos + 8 : pos + 8 + records_length]
-
-
-def _decompress(compression: str, payload: bytes, size: int) -> bytes:
-    if compression == "zstd":
-        return zstandard.decompress(payload, max_output_size=size)
-    if compression == "lz4":
-        return bytes(lz4.frame.decompress(payload))
-    if compression == "":
-        return payload
-    raise ValueError(f"unknown compression {compression!r}")
-
-
-def _chunk_records(path: Path, data: bytes, at: int, length: int) -> bytes:
-    """The decompressed, CRC-checked records of the chunk record of ``length`` bytes at offset ``at``."""
-    where = f"chunk at offset {at}"
-    if at + length > len(data):
-        raise RecordingError(path, where, "runs past the end of the file")
-    try:
-        compression, size, crc, payload = _split_chunk(data[at : at + length])
-        records = _decompress(compression, payload, size)
-    except (struct.error, ValueError, RuntimeError, zstandard.ZstdError) as error:  # lz4 raises RuntimeError
-        raise RecordingError(path, where, f"unreadable: {error}") from None
-    if len(records) != size:
-        raise RecordingError(path, where, f"decompresses to {len(records)} bytes, the header says {size}")
-    if crc != 0 and zlib.crc32(records) != crc:
-        raise RecordingError(path, where, "CRC mismatch: the chunk is damaged")
-    return records
-
-
-_Columns = tuple[list[int], list[int], list[int], list[bytes]]
-
-
-def _walk(records: bytes) -> Iterator[tuple[int, int, int]]:
-    """(opcode, body start, body end) of each record in ``records``, a run of whole records;
-    struct.error if one runs past the end."""
-    pos = 0
-    end = len(records)
-    while pos < end:
-        opcode, length = _RECORD.unpack_from(records, pos)
-        body = pos + _RECORD.size
-        pos = body + length
-        if pos > end:
-            raise struct.error(f"a record of {length} bytes runs past the end of its chunk")
-        yield opcode, body, pos
-
-
-def _scan_messages(records: bytes, columns: dict[int, _Columns]) -> None:
-    """Append every Message record of a chunk's records to its channel's columns (spec layout:
-    opcode u8, length u64, then channel_id u16, sequence u32, log_time u64, publish_time u64, data)."""
-    for opcode, body, pos in _walk(records):
-        if opcode == Opcode.MESSAGE:
-            channel_id, sequence, log_time, publish_time = _MESSAGE.unpack_from(records, body)
-            log_times, publish_times, sequences, data = columns[channel_id]
-            log_times.append(log_time)
-            publish_times.append(publish_time)
-            sequences.append(sequence)
-            data.append(records[body + _MESSAGE.size : pos])
-
-
-def _read_messages(path: Path, data: bytes, summary: Summary, stats: Statistics) -> dict[str, _Topic]:
-    columns: dict[int, _Columns] = {channel_id: ([], [], [], []) for channel_id in summary.channels}
-    for index in summary.chunk_indexes:
-        records = _chunk_records(path, data, index.chunk_start_offset, index.chunk_length)
-        try:
-            _scan_messages(records, columns)
-        except (struct.error, KeyError) as error:
-            raise RecordingError(
-                path, f"chunk at offset {index.chunk_start_offset}", f"bad record: {error}"
-            ) from None
-    counted = sum(len(column[0]) for column in columns.values())
-    if counted != stats.message_count:
-        raise RecordingError(
-            path, "statistics", f"message_count {stats.message_count} but {counted} messages read"
-        )
-    for channel_id, column in columns.items():
-        if len(column[0]) != stats.channel_message_counts.get(channel_id, 0):
-            topic = summary.channels[channel_id].topic
-            raise RecordingError(path, f"topic {topic}", "message count disagrees with the statistics")
-    return _topics(columns, summary)
-
-
-def _topics(columns: dict[int, _Columns], summary: Summary) -> dict[str, _Topic]:
-    """Each channel's messages in log_time order."""
-    topics: dict[str, _Topic] = {}
-    for channel_id, (log_times, publish_times, sequences, payloads) in columns.items():
-        channel = summary.channels[channel_id]
-        log_time = np.array(log_times, dtype=np.int64)
-        order = np.argsort(log_time, kind="stable")
-        topics[channel.topic] = _Topic(
-            channel=channel,
-            schema=summary.schemas.get(channel.schema_id),
-            log_time=_readonly(log_time[order]),
-            publish_time=_readonly(np.array(publish_times, dtype=np.int64)[order]),
-            sequence=_readonly(np.array(sequences, dtype=np.uint32)[order]),
-            data=[payloads[i] for i in order],
-        )
-    return topics
-
-
-def _scan_definitions(records: bytes, summary: Summary) -> None:
-    """Add the Schema and Channel records among ``records`` (a chunk's, or the file's) to ``summary``."""
-    for opcode, body, pos in _walk(records):
-        if opcode == Opcode.SCHEMA:
-            schema = Schema.read(ReadDataStream(io.BytesIO(records[body:pos])))
-            summary.schemas[schema.id] = schema
-        elif opcode == Opcode.CHANNEL:
-            channel = Channel.read(ReadDataStream(io.BytesIO(records[body:pos])))
-            summary.channels[channel.id] = channel
-
-
-_Flushed = tuple[
-    Header, Summary, Statistics, dict[str, dict[str, str]], dict[str, Attachment], dict[int, _Columns]
-]
-
-
-def _read_flushed(path: Path, data: bytes) -> _Flushed:
-    """Header, definitions and statistics, metadata, attachments and message columns of every
-    complete record of an unfinished file (a record torn by the crash or a write in progress ends it)."""
-    summary = Summary()
-    metadata: dict[str, dict[str, str]] = {}
-    attachments: dict[str, Attachment] = {}
-    columns: dict[int, _Columns] = {}
-    header: Header | None = None
-    pos = len(MCAP0_MAGIC)
-    while pos + _RECORD.size <= len(data):
-        start = pos
-        opcode, length = _RECORD.unpack_from(data, start)
-        body = start + _RECORD.size
-        if body + length > len(data):
-            break
-        record = data[body : body + length]
-        pos = body + length
-        if opcode == Opcode.HEADER:
-            header = Header.read(ReadDataStream(io.BytesIO(record)))
-        elif opcode == Opcode.CHUNK:
-            records = _chunk_records(path, data, start, pos - start)
-            _scan_definitions(records, summary)
-            for channel_id in summary.channels:
-                columns.setdefault(channel_id, ([], [], [], []))
-            _scan_messages(records, columns)
-        elif opcode in (Opcode.SCHEMA, Opcode.CHANNEL):
-            _scan_definitions(data[start:pos], summary)
-        elif opcode == Opcode.METADATA:
-            entry = Metadata.read(ReadDataStream(io.BytesIO(record)))
-            metadata[entry.name] = dict(entry.metadata)
-        elif opcode == Opcode.ATTACHMENT:
-            attachment = Attachment.read(ReadDataStream(io.BytesIO(record)))
-            attachments[attachment.name] = attachment
-        elif opcode in (Opcode.DATA_END, Opcode.FOOTER):
-            break
-    if header is None:
-        raise RecordingError(path, "header", "missing")
-    for channel_id in summary.channels:
-        columns.setdefault(channel_id, ([], [], [], []))
-    counts = {channel_id: len(column[0]) for channel_id, column in columns.items()}
-    stats = Statistics(
-        attachment_count=len(attachments),
-        channel_count=len(summary.channels),
-        channel_message_counts=counts,
-        chunk_count=0,
-        message_count=sum(counts.values()),
-        metadata_count=len(metadata),
-        message_start_time=min((min(c[0]) for c in columns.values() if c[0]), default=0),
-        message_end_time=max((max(c[0]) for c in columns.values() if c[0]), default=0),
-        schema_count=len(summary.schemas),
-    )
-    summary.statistics = stats
-    return header, summary, stats, metadata, attachments, columns
-
-
 def _check_start(path: Path, stats: Statistics, clock: ClockInfo) -> None:
     if stats.message_count and stats.message_start_time < clock.wall0_ns:
         start = stats.message_start_time
@@ -696,7 +420,7 @@ def _provenance(path: Path, metadata: dict[str, dict[str, str]]) -> dict[str, st
     provenance = metadata.get("provenance")
     if provenance is None:
         raise RecordingError(path, "metadata provenance", "missing")
-    for key in (*PROVENANCE_KEYS, "created", "contract_version"):
+    for key in (*s.PROVENANCE_KEYS, "created", "contract_version"):
         if not provenance.get(key):
             raise RecordingError(path, f"metadata provenance.{key}", "missing or empty")
     if provenance["contract_version"] != s.CONTRACT_VERSION:
@@ -723,3 +447,7 @@ def _clock(path: Path, metadata: dict[str, dict[str, str]]) -> ClockInfo:
             path, "metadata clock.domain", f"{clock.get('domain')!r} is neither virtual nor host"
         )
     return ClockInfo(wall0_ns, clock["domain"], clock.get("dut_offset_method", ""))
+
+
+__all__ = ["SETPOINT_DTYPE", "Budget", "ClockInfo", "Event", "Frame", "HealthSample", "Recording",
+           "RecordingError", "TopicTimes"]

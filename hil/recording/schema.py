@@ -58,6 +58,10 @@ ENCODING = "protobuf"
 LOG_LEVELS = {name: value for name, value in Log.Level.items() if name != "UNKNOWN"}
 """foxglove.Log levels by name: DEBUG, INFO, WARNING, ERROR, FATAL."""
 
+PROVENANCE_KEYS = ("scenario", "variant", "seed", "dut", "dut_uri", "dut_agent", "firmware", "bench_version")
+"""Keys of the ``provenance`` metadata the caller must give; the recorder adds ``created`` (unless
+given) and ``contract_version``, and the reader requires all of them."""
+
 VERDICTS = ("PASS", "FAIL", "INCONCLUSIVE")
 CLOCK_DOMAINS = ("virtual", "dut", "host")
 SETPOINT_MODES = {0: "none", 1: "position", 2: "velocity"}

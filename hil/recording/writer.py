@@ -7,31 +7,42 @@ the MCAP file (``mcapfile.py``), serializes the contract messages and writes the
 and off its GIL, so callers never wait for protobuf, compression or the disk. The hand-over is a
 group commit: records gather in a list that the feeder takes whole when it wakes (every
 ``WRITER_PERIOD_S``, or at once for a flush, a stop, or ``WAKE_BATCH`` waiting records).
+The checks of the values are in ``checks.py``, the run's clock and the DUT clock mapping in
+``clocks.py``.
 """
 
 from __future__ import annotations
 
 import contextlib
-import datetime
-import functools
 import json
-import math
 import numbers
 import os
-import re
 import signal
 import subprocess
 import threading
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
 from typing import IO, Any, cast
 
-from emulator.channel import agent_name, anchor_name
 from hil.recording import schema as s
 from hil.recording import writer_process as wp
+from hil.recording.checks import (
+    IDENT,
+    check_agent,
+    check_choice,
+    check_device,
+    check_frame,
+    check_log_keys,
+    check_provenance,
+    check_real,
+    check_text,
+    check_uint,
+    check_vector,
+)
+from hil.recording.clocks import DutClockMap, RunClock, utc_iso
 from hil.recording.mcapfile import RecordInputError, claim_part, part_path
 
 WRITER_PERIOD_S = 0.05
@@ -40,255 +51,13 @@ WAKE_BATCH = 512
 """Records waiting that make the caller wake the feeder thread before its period ends."""
 START_TIMEOUT_S = 60.0
 """Host time the writer process has to write the file's start (it takes milliseconds)."""
-"""Records waiting that make the caller wake the feeder thread before its period ends."""
-DUT_CLOCK_RESTART_NS = 1_000_000_000
-"""A DUT stamp this far behind the newest one means the DUT clock restarted (reboot)."""
-PROVENANCE_KEYS = ("scenario", "variant", "seed", "dut", "dut_uri", "dut_agent", "firmware", "bench_version")
-"""Keys the caller must give; the recorder adds ``created`` (unless given) and ``contract_version``."""
 RESERVED_METADATA = ("provenance", "clock", "dut_clock")
-DUT_OFFSET_METHOD = (
-    "running minimum of (t_ns - dut_ns) over DUT samples (log dut_time_ms, setpoint dut_time_us); "
-    "reset when the DUT clock goes back by more than 1 s"
-)
-MAX_FRAME_BYTES = 1023
-"""Largest DW1000 frame (extended length mode)."""
 BROADCAST = "*"
 """``receiver`` of a frame the DUT transmitted: every agent in range may hear it."""
-
-_HEX_ID = re.compile(r"0x[0-9A-Fa-f]{2}")
-_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
-_LOG_KEY = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\.[A-Za-z_][A-Za-z0-9_]*")
 
 
 class RecorderError(RuntimeError):
     """The writer process stopped on an error or died; the ``.part`` file holds what was flushed."""
-
-
-# ---------------------------------------------------------------------------------------------
-# Time
-# ---------------------------------------------------------------------------------------------
-
-
-def _utc_iso(ns: int) -> str:
-    stamp = datetime.datetime.fromtimestamp(ns // 1_000_000_000, datetime.UTC)
-    return stamp.isoformat(timespec="seconds").replace("+00:00", "Z")
-
-
-@dataclass(frozen=True)
-class RunClock:
-    """The run's time base. Bench time ``t_ns`` counts from the run start (virtual time in lockstep,
-    host monotonic time in real-time runs); MCAP log_time = ``wall0_ns + t_ns``."""
-
-    wall0_ns: int
-    """Wall clock (Unix epoch, ns) at the run start."""
-    domain: str
-    """"virtual" (lockstep) or "host" (real time)."""
-    mono0_ns: int = 0
-    """Host monotonic clock at the run start; only meaningful in the "host" domain."""
-
-    def __post_init__(self) -> None:
-        _uint("clock.wall0_ns", self.wall0_ns, 63)
-        if self.domain not in ("virtual", "host"):
-            raise RecordInputError("clock.domain", f"{self.domain!r} is neither 'virtual' nor 'host'")
-
-    @classmethod
-    def start(cls, domain: str) -> RunClock:
-        """A clock anchored now: wall clock for the epoch, monotonic clock for host bench time."""
-        return cls(time.time_ns(), domain, time.monotonic_ns())
-
-    def host_t_ns(self) -> int:
-        """Bench time of a real-time run: host monotonic time since the start (never jumps with NTP)."""
-        if self.domain != "host":
-            raise RecordInputError("clock.domain", "host_t_ns() needs a 'host' clock (lockstep is virtual)")
-        return time.monotonic_ns() - self.mono0_ns
-
-    def metadata(self) -> dict[str, str]:
-        """The ``clock`` metadata record."""
-        return {
-            "wall0_ns": str(self.wall0_ns),
-            "wall0_utc": _utc_iso(self.wall0_ns),
-            "domain": self.domain,
-            "t_ns": f"bench time in ns since the run start ({self.domain} time)",
-            "log_time": "wall0_ns + t_ns",
-            "publish_time": "DUT stamp mapped to the log_time epoch for DUT messages, else log_time",
-            "dut_offset_method": DUT_OFFSET_METHOD,
-        }
-
-
-class DutClockMap:
-    """Maps DUT clock stamps to bench time (mcap_notes §3): the offset is the running minimum of
-    ``t_ns - dut_ns``, which picks the lowest-latency sample. Thread-safe."""
-
-    def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self.offset_ns: int | None = None
-        self.samples = 0
-        self.restarts = 0
-        self._newest_dut_ns = 0
-
-    def map(self, t_ns: int, dut_ns: int) -> int:
-        """Bench time of the DUT stamp ``dut_ns`` received at bench time ``t_ns``."""
-        with self._lock:
-            if self.samples and dut_ns < self._newest_dut_ns - DUT_CLOCK_RESTART_NS:
-                self.offset_ns = None
-                self.restarts += 1
-                self._newest_dut_ns = dut_ns
-            self._newest_dut_ns = max(self._newest_dut_ns, dut_ns)
-            difference = t_ns - dut_ns
-            if self.offset_ns is None or difference < self.offset_ns:
-                self.offset_ns = difference
-            self.samples += 1
-            return dut_ns + self.offset_ns
-
-    def metadata(self) -> dict[str, str]:
-        """The ``dut_clock`` metadata record written when the recording is finished."""
-        with self._lock:
-            return {
-                "offset_ns": "" if self.offset_ns is None else str(self.offset_ns),
-                "samples": str(self.samples),
-                "restarts": str(self.restarts),
-                "method": DUT_OFFSET_METHOD,
-            }
-
-
-# ---------------------------------------------------------------------------------------------
-# Input validation
-# ---------------------------------------------------------------------------------------------
-
-
-def _uint(field: str, value: object, bits: int) -> int:
-    if type(value) is int and 0 <= value < 1 << bits:  # the common case, without the ABC checks
-        return value
-    if isinstance(value, bool):
-        raise RecordInputError(field, "must be an integer, got a bool")
-    if not isinstance(value, numbers.Integral):
-        raise RecordInputError(field, f"must be an integer, got {type(value).__name__}")
-    number = int(value)
-    if not 0 <= number < 1 << bits:
-        raise RecordInputError(field, f"{number} is outside 0..{(1 << bits) - 1}")
-    return number
-
-
-def _real(field: str, value: object, finite: bool) -> float:
-    if type(value) is float and (not finite or math.isfinite(value)):  # the common case
-        return value
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise RecordInputError(field, f"must be a number, got {type(value).__name__}")
-    number = float(value)
-    if finite and not math.isfinite(number):
-        raise RecordInputError(field, f"must be finite, got {number}")
-    return number
-
-
-def _text(field: str, value: object, pattern: re.Pattern[str] | None = None, what: str = "") -> str:
-    if not isinstance(value, str):
-        raise RecordInputError(field, f"must be a string, got {type(value).__name__}")
-    if pattern is not None and not _fullmatch(pattern, value):
-        raise RecordInputError(field, f"{value!r} is not {what}")
-    return value
-
-
-@functools.lru_cache(maxsize=4096)
-def _fullmatch(pattern: re.Pattern[str], text: str) -> bool:
-    """``pattern.fullmatch(text)``, remembered: names, blocks and log keys repeat all run long."""
-    return pattern.fullmatch(text) is not None
-
-
-def _vector(field: str, value: object, finite: bool, sizes: tuple[int, ...] = (3,)) -> list[float]:
-    if type(value) is tuple and len(value) == 3 and 3 in sizes:  # the common case, checked cheaply
-        x, y, z = value
-        if type(x) is float and type(y) is float and type(z) is float and (
-            not finite or (math.isfinite(x) and math.isfinite(y) and math.isfinite(z))
-        ):
-            return [x, y, z]
-    if isinstance(value, (str, bytes, Mapping)) or not isinstance(value, Iterable):
-        raise RecordInputError(field, f"must be {sizes[-1]} numbers, got {type(value).__name__}")
-    items = list(value)
-    if len(items) not in sizes:
-        raise RecordInputError(field, f"has {len(items)} components, expected {' or '.join(map(str, sizes))}")
-    if all(type(item) is float for item in items) and (not finite or all(map(math.isfinite, items))):
-        return items  # without a field name per component
-    return [_real(f"{field}[{i}]", item, finite) for i, item in enumerate(items)]
-
-
-@functools.lru_cache(maxsize=1024)
-def _is_agent(text: str) -> bool:
-    """True for an agent id exactly as emulator.channel.agent_name writes it ("0x26", "0x2A")."""
-    return _HEX_ID.fullmatch(text) is not None and agent_name(int(text, 16)) == text
-
-
-def _agent(field: str, value: object) -> str:
-    text = _text(field, value)
-    if not _is_agent(text):
-        raise RecordInputError(field, f"{text!r} is not an agent id such as {agent_name(0x2A)!r}")
-    return text
-
-
-@functools.lru_cache(maxsize=1024)
-def _is_device(text: str) -> bool:
-    """True for an anchor (as emulator.channel.anchor_name writes it: "A3") or an agent id."""
-    is_anchor = text.startswith("A") and text[1:].isdigit() and anchor_name(int(text[1:])) == text
-    return is_anchor or _is_agent(text)
-
-
-def _device(field: str, value: object) -> str:
-    """An anchor ("A3") or an agent id."""
-    text = _text(field, value)
-    if not _is_device(text):
-        raise RecordInputError(
-            field, f"{text!r} is neither an anchor such as 'A3' nor an agent such as '0x2A'"
-        )
-    return text
-
-
-def _frame(field: str, value: object) -> bytes:
-    if not isinstance(value, (bytes, bytearray, memoryview)):
-        raise RecordInputError(field, f"must be bytes, got {type(value).__name__}")
-    data = bytes(value)
-    if not 1 <= len(data) <= MAX_FRAME_BYTES:
-        raise RecordInputError(field, f"{len(data)} bytes, a UWB frame has 1..{MAX_FRAME_BYTES}")
-    return data
-
-
-@functools.lru_cache(maxsize=256)
-def _log_keys(keys: tuple[object, ...]) -> None:
-    """Check the keys of a log sample ("group.name"); a block's samples all have the same keys."""
-    for key in keys:
-        _text("values key", key, _LOG_KEY, "'group.name'")
-
-
-def _choice(field: str, value: object, choices: Sequence[str]) -> str:
-    if value not in choices:
-        raise RecordInputError(field, f"{value!r} is not one of {', '.join(choices)}")
-    return str(value)
-
-
-def _provenance(given: Mapping[str, str]) -> dict[str, str]:
-    for key, value in given.items():
-        if not isinstance(key, str) or not isinstance(value, str):
-            raise RecordInputError(f"provenance.{key}", "keys and values must be strings")
-    for key in PROVENANCE_KEYS:
-        if not given.get(key):
-            raise RecordInputError(f"provenance.{key}", "missing or empty")
-    _agent("provenance.dut_agent", given["dut_agent"])
-    out = dict(given)
-    if out.setdefault("contract_version", s.CONTRACT_VERSION) != s.CONTRACT_VERSION:
-        raise RecordInputError("provenance.contract_version", f"this writer writes {s.CONTRACT_VERSION}")
-    if "created" in out:
-        try:
-            stamp = datetime.datetime.fromisoformat(out["created"])
-        except ValueError:
-            raise RecordInputError("provenance.created", f"{out['created']!r} is not ISO-8601") from None
-        if stamp.utcoffset() != datetime.timedelta(0):
-            raise RecordInputError("provenance.created", "must be UTC (end with Z or +00:00)")
-    else:
-        out["created"] = _utc_iso(time.time_ns())
-    return out
-
-
-# ---------------------------------------------------------------------------------------------
-# The recorder
-# ---------------------------------------------------------------------------------------------
 
 
 @dataclass(frozen=True)
@@ -327,7 +96,9 @@ class Recorder:
         final = Path(path)
         if final.suffix != ".mcap":
             raise RecordInputError("path", f"{final.name!r} must end with .mcap")
-        self.provenance = _provenance(provenance)
+        self.provenance = check_provenance(provenance)
+        if "created" not in self.provenance:
+            self.provenance["created"] = utc_iso(time.time_ns())
         self.clock = clock
         self._final = final
         self._process = _start_writer(final, overwrite, clock.wall0_ns, idle_flush)
@@ -410,8 +181,8 @@ class Recorder:
     def truth(self, t_ns: int, agent: str, xyz: Sequence[float]) -> None:
         """True position of ``agent`` ("0xNN") in the world frame -> ``/truth/<agent>``."""
         t_ns, log_time = self._stamp(t_ns)
-        topic = s.TRUTH_PREFIX + _agent("agent", agent)
-        x, y, z = _vector("xyz", xyz, finite=True)
+        topic = s.TRUTH_PREFIX + check_agent("agent", agent)
+        x, y, z = check_vector("xyz", xyz, finite=True)
         self._put((wp.MESSAGE, topic, s.POSE, log_time, log_time, (log_time, x, y, z)))
 
     def event(self, t_ns: int, name: str, message: str, level: str = "INFO") -> None:
@@ -419,15 +190,15 @@ class Recorder:
         t_ns, log_time = self._stamp(t_ns)
         values = (
             log_time,
-            s.LOG_LEVELS[_choice("level", level, tuple(s.LOG_LEVELS))],
-            _text("name", name, _IDENT, "a source name such as 'scenario'"),
-            _text("message", message),
+            s.LOG_LEVELS[check_choice("level", level, tuple(s.LOG_LEVELS))],
+            check_text("name", name, IDENT, "a source name such as 'scenario'"),
+            check_text("message", message),
         )
         self._put((wp.MESSAGE, s.EVENTS, s.LOG, log_time, log_time, values))
 
     def phase(self, t_ns: int, phase: str) -> None:
         """A scenario phase change: an ``/events`` entry, then a flush with fsync."""
-        self.event(t_ns, "scenario", f"phase {_text('phase', phase)}")
+        self.event(t_ns, "scenario", f"phase {check_text('phase', phase)}")
         self._put((wp.FLUSH, True))
 
     def injected(self, t_ns: int, receiver: str, sender: str, rx_ticks: int, data: bytes) -> None:
@@ -435,10 +206,10 @@ class Recorder:
         t_ns, log_time = self._stamp(t_ns)
         values = {
             "t_ns": t_ns,
-            "receiver": _device("receiver", receiver),
-            "sender": _device("sender", sender),
-            "rx_ticks": _uint("rx_ticks", rx_ticks, 40),
-            "data": _frame("data", data),
+            "receiver": check_device("receiver", receiver),
+            "sender": check_device("sender", sender),
+            "rx_ticks": check_uint("rx_ticks", rx_ticks, 40),
+            "data": check_frame("data", data),
         }
         self._put((wp.MESSAGE, s.INJECTED, s.UWB_FRAME, log_time, log_time, values))
 
@@ -448,22 +219,22 @@ class Recorder:
         values = {
             "t_ns": t_ns,
             "receiver": BROADCAST,
-            "sender": _agent("sender", sender),
-            "tx_ticks": _uint("tx_ticks", tx_ticks, 40),
-            "data": _frame("data", data),
+            "sender": check_agent("sender", sender),
+            "tx_ticks": check_uint("tx_ticks", tx_ticks, 40),
+            "data": check_frame("data", data),
         }
         self._put((wp.MESSAGE, s.DUT_P2P, s.UWB_FRAME, log_time, log_time, values))
 
     def log_sample(self, t_ns: int, block: str, dut_time_ms: int, values: Mapping[str, float]) -> None:
         """One sample of a DUT log block -> ``/dut/log/<block>``; keys are "group.name"."""
         t_ns, log_time = self._stamp(t_ns)
-        block = _text("block", block, _IDENT, "a log block name")
-        stamp = _uint("dut_time_ms", dut_time_ms, 32)
+        block = check_text("block", block, IDENT, "a log block name")
+        stamp = check_uint("dut_time_ms", dut_time_ms, 32)
         if not isinstance(values, Mapping) or not values:
             raise RecordInputError("values", "must be a non-empty mapping of 'group.name' to number")
-        _log_keys(tuple(values))
+        check_log_keys(tuple(values))
         checked = {
-            key: value if type(value) is float else _real(f"values[{key}]", value, finite=False)
+            key: value if type(value) is float else check_real(f"values[{key}]", value, finite=False)
             for key, value in values.items()
         }
         publish_time = self.clock.wall0_ns + self._dut_time(t_ns, stamp * 1_000_000)
@@ -489,12 +260,12 @@ class Recorder:
         integral = type(mode) is int or (not isinstance(mode, bool) and isinstance(mode, numbers.Integral))
         if not integral or mode not in s.SETPOINT_MODES:
             raise RecordInputError("mode", f"{mode!r} is not one of 0 (none), 1 (position), 2 (velocity)")
-        stamp = _uint("dut_time_us", dut_time_us, 64)
+        stamp = check_uint("dut_time_us", dut_time_us, 64)
         values = {
-            "t_ns": t_ns, "seq": _uint("seq", seq, 32), "dut_time_us": stamp, "mode": int(mode),
-            "x": _real("x", x, finite=False), "y": _real("y", y, finite=False),
-            "z": _real("z", z, finite=False), "vx": _real("vx", vx, finite=False),
-            "vy": _real("vy", vy, finite=False), "vz": _real("vz", vz, finite=False),
+            "t_ns": t_ns, "seq": check_uint("seq", seq, 32), "dut_time_us": stamp, "mode": int(mode),
+            "x": check_real("x", x, finite=False), "y": check_real("y", y, finite=False),
+            "z": check_real("z", z, finite=False), "vx": check_real("vx", vx, finite=False),
+            "vy": check_real("vy", vy, finite=False), "vz": check_real("vz", vz, finite=False),
         }
         publish_time = self.clock.wall0_ns + self._dut_time(t_ns, stamp * 1_000)
         self._put((wp.MESSAGE, s.SETPOINT, s.SETPOINT_MSG, log_time, publish_time, values))
@@ -502,10 +273,10 @@ class Recorder:
     def estimate(self, t_ns: int, xyz: Sequence[float], dut_time_ms: int | None = None) -> None:
         """The DUT's own position estimate (Foxglove convenience) -> ``/dut/estimate``."""
         t_ns, log_time = self._stamp(t_ns)
-        x, y, z = _vector("xyz", xyz, finite=False)
+        x, y, z = check_vector("xyz", xyz, finite=False)
         publish_time = log_time
         if dut_time_ms is not None:
-            dut_ns = _uint("dut_time_ms", dut_time_ms, 32) * 1_000_000
+            dut_ns = check_uint("dut_time_ms", dut_time_ms, 32) * 1_000_000
             publish_time = self.clock.wall0_ns + self._dut_time(t_ns, dut_ns)
         self._put((wp.MESSAGE, s.ESTIMATE, s.POSE, log_time, publish_time, (publish_time, x, y, z)))
 
@@ -524,17 +295,17 @@ class Recorder:
         t_ns, log_time = self._stamp(t_ns)
         if not isinstance(fell_behind, bool):
             raise RecordInputError("fell_behind", f"must be a bool, got {type(fell_behind).__name__}")
-        jitter = _real("send_jitter_us_max", send_jitter_us_max, finite=True)
+        jitter = check_real("send_jitter_us_max", send_jitter_us_max, finite=True)
         if jitter < 0:
             raise RecordInputError("send_jitter_us_max", f"{jitter} is negative")
         values = {
             "t_ns": t_ns,
-            "windows": _uint("windows", windows, 32),
-            "acks_late": _uint("acks_late", acks_late, 32),
-            "acks_lost": _uint("acks_lost", acks_lost, 32),
+            "windows": check_uint("windows", windows, 32),
+            "acks_late": check_uint("acks_late", acks_late, 32),
+            "acks_lost": check_uint("acks_lost", acks_lost, 32),
             "send_jitter_us_max": jitter,
             "fell_behind": fell_behind,
-            "note": _text("note", note),
+            "note": check_text("note", note),
         }
         self._put((wp.MESSAGE, s.HEALTH, s.HEALTH_MSG, log_time, log_time, values))
 
@@ -560,15 +331,15 @@ class Recorder:
         values = {
             "t_ns": t_ns,
             "name": name,
-            "metric": _text("metric", metric),
-            "value": _real("value", value, finite=False),
-            "limit": _real("limit", limit, finite=False),
-            "comparator": _text("comparator", comparator),
-            "verdict": _choice("verdict", verdict, s.VERDICTS),
-            "rationale": _text("rationale", rationale),
-            "source": _text("source", source),
-            "samples": _uint("samples", samples, 64),
-            "clock_domain": _choice("clock_domain", clock_domain, s.CLOCK_DOMAINS),
+            "metric": check_text("metric", metric),
+            "value": check_real("value", value, finite=False),
+            "limit": check_real("limit", limit, finite=False),
+            "comparator": check_text("comparator", comparator),
+            "verdict": check_choice("verdict", verdict, s.VERDICTS),
+            "rationale": check_text("rationale", rationale),
+            "source": check_text("source", source),
+            "samples": check_uint("samples", samples, 64),
+            "clock_domain": check_choice("clock_domain", clock_domain, s.CLOCK_DOMAINS),
         }
         self._put((wp.MESSAGE, s.BUDGETS, s.BUDGET_MSG, log_time, log_time, values))
 
@@ -594,8 +365,8 @@ class Recorder:
         self.metadata(
             "formation",
             {
-                _agent("targets key", agent): json.dumps(
-                    _vector(f"targets[{agent}]", target, finite=True, sizes=(2, 3))
+                check_agent("targets key", agent): json.dumps(
+                    check_vector(f"targets[{agent}]", target, finite=True, sizes=(2, 3))
                 )
                 for agent, target in targets.items()
             },
@@ -607,17 +378,18 @@ class Recorder:
             raise RecordInputError("attachment name", "must be a non-empty string")
         if not isinstance(data, (bytes, bytearray)):
             raise RecordInputError("attachment data", f"must be bytes, got {type(data).__name__}")
-        self._put((wp.ATTACHMENT, name, _text("media_type", media_type), bytes(data), self._stamp(t_ns)[1]))
+        media_type = check_text("media_type", media_type)
+        self._put((wp.ATTACHMENT, name, media_type, bytes(data), self._stamp(t_ns)[1]))
 
     def scenario(self, toml_text: str) -> None:
         """Attach the scenario file as ``scenario.toml``."""
-        self.attachment("scenario.toml", _text("toml_text", toml_text).encode(), "application/toml")
+        self.attachment("scenario.toml", check_text("toml_text", toml_text).encode(), "application/toml")
 
     # -- internals (caller side) --------------------------------------------------------------
 
     def _stamp(self, t_ns: int) -> tuple[int, int]:
         """The checked bench time and its log_time."""
-        checked = _uint("t_ns", t_ns, 63)
+        checked = check_uint("t_ns", t_ns, 63)
         return checked, self.clock.wall0_ns + checked
 
     def _dut_time(self, t_ns: int, dut_ns: int) -> int:

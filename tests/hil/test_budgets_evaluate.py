@@ -14,8 +14,8 @@ import pytest
 
 from hil.budgets.evaluate import BudgetResult, Run, Verdict, evaluate, evaluate_one, record_results
 from hil.budgets.spec import METRICS, Budget, Window, load_budget_dir
+from hil.recording import Recorder, RunClock
 from hil.recording.reader import Recording
-from hil.recording.writer import Recorder, RunClock
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "budgets"
 BUDGETS = load_budget_dir()

@@ -32,7 +32,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 CHILD = """
 import json, sys, time
-from hil.recording.writer import Recorder, RunClock, install_sigterm_handler
+from hil.recording import Recorder, RunClock, install_sigterm_handler
 
 def main():
     mode, path, target, provenance = sys.argv[1], sys.argv[2], int(sys.argv[3]), json.loads(sys.argv[4])
@@ -286,7 +286,8 @@ FILE_SIZE_LIMIT = 256 * 1024
 
 LIMITED_CHILD = """
 import json, os, resource, sys
-from hil.recording.writer import Recorder, RecorderError, RunClock
+from hil.recording.clocks import RunClock
+from hil.recording.writer import Recorder, RecorderError
 
 limit, path, provenance = int(sys.argv[1]), sys.argv[2], json.loads(sys.argv[3])
 resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))  # the writer process inherits it

@@ -17,9 +17,10 @@ from mcap.reader import NonSeekingReader, SeekingReader
 from mcap_protobuf.decoder import DecoderFactory
 
 from hil.recording import schema as s
+from hil.recording.clocks import DutClockMap, RunClock
 from hil.recording.mcapfile import RecordInputError
 from hil.recording.reader import Recording
-from hil.recording.writer import DutClockMap, Recorder, RunClock
+from hil.recording.writer import Recorder
 
 WALL0_NS = 1_767_225_600_000_000_000  # 2026-01-01T00:00:00Z
 PROVENANCE = {
