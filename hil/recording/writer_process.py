@@ -8,7 +8,8 @@ as a thread it took about as much of the loop's time as it spent itself. The ``R
 runs it as a plain ``python -m hil.recording.writer_process`` child (about 0.2 s to import
 protobuf and mcap; multiprocessing's spawn and fork server would re-import the caller's main
 script in it, and forking the threaded bench is unsafe) and hands it the claimed ``.part`` file,
-with its lock.
+with its lock. It imports only this module, ``mcapfile`` and ``schema`` of the package, and no numpy
+(tests/hil/test_recording_writer_imports.py).
 
 Records come on its stdin as frames (``encode``) of lists of tuples whose first item is a tag
 (``MESSAGE``, ``FLUSH``, ...); frames of status tuples (``STATUS``, ``FAILED``, ``FINISHED``) go
