@@ -212,7 +212,7 @@ def ral_coefficients(formation: Formation, i: int, missing: int,
     """beta with ``z_i - zhat_m = sum_j beta_j (z_i - z_j)`` over ``known`` (in the order given).
 
     These are the least-squares coefficients of ``p_i - p_m`` on the offsets ``p_i - p_j``: with
-    RAL, agent i's law becomes ``sum_j (Omega_ij + Omega_im beta_j)(z_i - z_j)`` (afc_math.md §6).
+    RAL, agent i's law becomes ``sum_j (Omega_ij + Omega_im beta_j)(z_i - z_j)`` (docs/afc_ral.md §6).
     """
     refusal = ral_refusal(formation, i, known)
     if refusal is not None:

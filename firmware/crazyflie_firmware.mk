@@ -73,7 +73,7 @@ $(CF_CLONE_STAMP): | $(APT_STAMP)
 	fi; \
 	rm -rf '$(CF_CLONE_DIR)'; mv "$$tmp" '$(CF_CLONE_DIR)'; echo "$$commit" > '$@'
 
-# Bitcraze's recipe (docs/building-and-flashing/build.md): `make cf2_defconfig` (the bindings
+# Bitcraze's recipe (bitcraze/crazyflie-firmware:docs/building-and-flashing/build.md): `make cf2_defconfig` (the bindings
 # include the generated autoconf.h), then `make bindings_python`, which builds in the tree's own
 # build/ (swig, then setup.py build_ext --inplace). To keep every output out of the firmware tree,
 # both run in a shadow of it: build/cffirmware/tree links each top-level entry of the tree but has
