@@ -129,7 +129,7 @@ def test_only_the_registry_looks_at_a_dut_spec_scheme() -> None:
         if path == REGISTRY:
             continue
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            tested = []
+            tested: list[ast.expr] = []
             if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr in (
                     "startswith", "removeprefix", "partition", "split"):
                 tested = node.args
@@ -139,5 +139,5 @@ def test_only_the_registry_looks_at_a_dut_spec_scheme() -> None:
                 for const in ast.walk(arg):
                     if isinstance(const, ast.Constant) and isinstance(const.value, str) and \
                             const.value.startswith(SCHEMES):
-                        offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}: {const.value!r}")
+                        offenders.append(f"{path.relative_to(ROOT)}:{const.lineno}: {const.value!r}")
     assert offenders == []
