@@ -16,7 +16,7 @@
 # Kbuild. Bitcraze's make is a foreign build, run without this make's MAKEFLAGS. The app's own files
 # (and the project's sources it builds) get CF_APP_WARN through their directories' ccflags-y;
 # Bitcraze's files keep their flags. The linker's --wrap list goes in LDFLAGS (the firmware has no
-# hook for extra linker flags; docs/crazyflie_port.md §1), which also reaches every partial link
+# hook for extra linker flags), which also reaches every partial link
 # (ld -r) of the Kbuild tree; the app's Kbuilds drop it from theirs (app/Kbuild says why). The
 # wraps: the fake DW1000 under the Loco driver
 # (spiExchange, digitalRead, digitalWrite), setpoint capture (commanderSetSetpoint) and the motors
@@ -90,4 +90,5 @@ cf-app-size: $(CF_APP_BINS) | $(VENV_STAMP)
 cf-flash: $(CF_APP_OUT)/core/cf2.bin | $(VENV_STAMP)
 	@$(PY) -m hil.crazyflie.flash '$(DUT)' $<
 
-FW_TEST_TARGETS += cf-app-size
+# Two cf2 builds (about a minute each on 2 cores from scratch, seconds when up to date) and the check.
+FW_TEST_TARGETS += cf-app cf-app-size

@@ -5,7 +5,7 @@
  *
  * PROVISIONAL: written by the on-board app's branch with exactly the agreed declarations so the
  * app builds before the register model lands; the model's own header replaces this file (the
- * struct layout below is a placeholder of the size crazyflie_port.md §4 gives, about 1.5 KB).
+ * struct layout below is a placeholder of about 1.5 KB).
  */
 #ifndef FAKE_DW1000_H
 #define FAKE_DW1000_H

@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * The fake DW1000 (firmware/crazyflie/dw1000/) under Bitcraze's Loco deck driver
- * (docs/crazyflie_port.md §3-4): the linker's --wrap=spiExchange,digitalRead,digitalWrite routes
+ * (locodeck.c, libdw1000): the linker's --wrap=spiExchange,digitalRead,digitalWrite routes
  * locodeck.c's SPI transactions (while the Loco chip select DECK_GPIO_IO1 is low) and its IRQ-pin
  * reads to the one fake instance; every other deck's SPI traffic and pins pass through. A rising
  * fake IRQ raises the Loco EXTI line in software, so Bitcraze's own interrupt path runs

@@ -14,8 +14,8 @@
  *   motorsStop      nothing to stop (fault handlers, stabilizer, health.c).
  * The only write left is inside motors.c itself: motorsInit -> motorsStop -> motorsSetRatio with
  * powerDistributionStopRatio() = 0 at boot, before any param can be set. The timers keep the
- * compare value 0 that motorsInit gives them. objdump of cf2.elf shows every caller's branch to
- * the __wrap_ symbol (tests/firmware/test_cf_app.py checks the symbols are linked in).
+ * compare value 0 that motorsInit gives them. tests/firmware/test_cf_app.py disassembles both cf2
+ * images and checks that no call outside those two reaches a real motor entry point.
  * Brushless (DSHOT) outputs are not covered: the Crazyflie 2.x is brushed.
  */
 #include <stdbool.h>
