@@ -74,16 +74,23 @@ static void capture(const setpoint_t *sp, bool from_core, uint8_t status, uint64
   taskEXIT_CRITICAL();
 }
 
+/* The commander takes a setpoint only at or above its active priority (commander.c). */
 void __wrap_commanderSetSetpoint(setpoint_t *setpoint, int priority)
 {
+  bool taken = priority >= commanderGetActivePriority();
   __real_commanderSetSetpoint(setpoint, priority);
-  capture(setpoint, false, 0, usecTimestamp());
+  if (taken) {
+    capture(setpoint, false, 0, usecTimestamp());
+  }
 }
 
 void setpoint_capture_issue(setpoint_t *sp, int priority, uint8_t status, uint64_t t_us)
 {
+  bool taken = priority >= commanderGetActivePriority();
   __real_commanderSetSetpoint(sp, priority);
-  capture(sp, true, status, t_us);
+  if (taken) {
+    capture(sp, true, status, t_us);
+  }
 }
 
 bool setpoint_capture_latest(link_setpoint_t *out)

@@ -1,11 +1,12 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * Setpoint capture: the linker's --wrap=commanderSetSetpoint sees every setpoint handed to the
- * commander from outside commander.c (a fork's formation code, CRTP setpoints, the core glue) and
- * keeps the latest velocity or position setpoint as a link SETPOINT record (firmware/LINK_FRAMES.md
- * §5), numbered 1, 2, ... on every change, stamped with usecTimestamp(). Setpoints of other modes
- * (attitude, rates) are counted (app_n.sp_other) and not captured. The high-level commander's
- * trajectory setpoints are read inside commander.c and are not seen.
+ * commander from outside commander.c (a fork's formation code, CRTP setpoints, the high-level
+ * commander's through stabilizer.c, the core glue) and keeps the latest one the commander took (its
+ * priority at or above the active one) that is a velocity or position setpoint, as a link SETPOINT
+ * record (firmware/LINK_FRAMES.md §5), numbered 1, 2, ... on every change, stamped with
+ * usecTimestamp(). Setpoints of other modes (attitude, rates) are counted (app_n.sp_other) and not
+ * captured. A setpoint that times out in the commander (its watchdog) is not reported.
  */
 #ifndef SETPOINT_CAPTURE_H
 #define SETPOINT_CAPTURE_H
