@@ -62,6 +62,8 @@ cf-app: $(CF_APP_BINS)
 $(CF_APP_BINS): $(CF_APP_OUT)/%/cf2.bin: cf-app-force $$(CF_FIRMWARE_STAMP) | $$(CF_FIRMWARE_CHECK) $(APT_STAMP)
 	@test -f $(CF_APP_DW1000_DIR)/fake_dw1000.c || { echo "cf-app: $(CF_APP_DW1000_DIR)/fake_dw1000.c" \
 	  "(the fake DW1000 register model) is missing" >&2; exit 1; }
+	@test -e '$(CF_FIRMWARE_DIR)/.git' || { echo "cf-app: $(CF_FIRMWARE_DIR) is not a git checkout: the" \
+	  "firmware's version step runs git rev-parse HEAD in it (a plain copy cannot build)" >&2; exit 1; }
 	@set -e; d='$(CF_APP_OUT)/$*/app'; mkdir -p "$$d/src"; \
 	for f in Makefile Kbuild app-config; do ln -sfn '$(abspath $(CF_APP_SRC))'/$$f "$$d/$$f"; done; \
 	find "$$d/src" -maxdepth 1 -type l -delete; \
