@@ -2,23 +2,32 @@
 /*
  * cf-sitl: a SITL Crazyflie on UDP, one CRTP packet per datagram (cflib's udp:// driver).
  *
- *   cf-sitl [--port N] [--radio-id 0xNN] [--seed N] [--lockstep]
+ *   cf-sitl [--port N] [--radio-id 0xNN] [--seed N] [--lockstep] [--exit-on-stdin-eof]
  *
  * Binds 127.0.0.1 only, port 19850 by default (cflib's scan range is 19850-19859); --port 0
  * takes a free port. When ready it prints one line on stdout and flushes it:
  *     cf-sitl ready udp://127.0.0.1:<port> radio-id 0x<id>
- * Replies go to the source of the datagram being answered; unsolicited packets (log data, link
- * frames) to the source of the latest datagram other than a null packet. A null packet (cflib's
- * one-byte 0xFF scan probe from a fresh socket) is answered with a null packet and does not move
- * the client.
+ * --exit-on-stdin-eof: cf-sitl polls its stdin and exits (code 0) when it reads end of file, so
+ * a parent that holds the pipe's write end (the bench) takes cf-sitl with it however it dies,
+ * SIGKILL included. Bytes read from stdin are ignored.
  *
- * Real time (default): DUT time is CLOCK_MONOTONIC since start; a client silent for 1 s is
- * considered gone and its log blocks are deleted (the firmware drops them with its link).
+ * Sessions (session.h): the first non-null packet while no session is live makes its source
+ * (address and port) the session's owner; replies and unsolicited packets (log data, link frames)
+ * go to the owner only. Packets from any other source are dropped and counted (sitl.foreignDropped);
+ * a foreign connect request (15:1) is answered with a console line "cf-sitl busy: session owned by
+ * 127.0.0.1:<port>". A null packet (cflib's one-byte 0xFF scan probe) from anyone is answered with
+ * a null packet and touches no session. The session ends when its owner has been silent for 1 s
+ * in real time, 10 s in lockstep (a connected cflib sends an echo ping every 0.1 s): its log
+ * blocks are deleted (the firmware drops them with its link), upstream streams stop, and cf-sitl
+ * returns to its start mode (real time, or frozen with --lockstep) for the next client.
+ *
+ * Real time (default): DUT time is CLOCK_MONOTONIC since start.
  * --lockstep starts frozen at DUT time 0 (as if a lockstep HELLO had come first), so that a lockstep
  * run does not depend on how long the bench took to connect: the same inputs give the same run.
- * Lockstep (after a HELLO with the lockstep flag): the loop blocks on the socket and never reads
- * the wall clock; only ADVANCE frames move time. The only clock read then is the thread CPU time
- * that measures the law's execution time (the fc.afc and fc.ral logs); it never affects behaviour.
+ * Lockstep (after a HELLO with the lockstep flag from the session's owner): only ADVANCE frames
+ * move DUT time. The loop reads the wall clock only to expire a silent session, which never
+ * happens while the bench's cflib is connected; the other clock read is the thread CPU time that
+ * measures the law's execution time (the fc.afc and fc.ral logs); neither affects a live run.
  */
 #define _POSIX_C_SOURCE 200809L
 
@@ -37,14 +46,16 @@
 
 #define DEFAULT_PORT 19850
 #define DEFAULT_RADIO_ID 0x26
-#define LINK_TIMEOUT_US 1000000u
+#define SESSION_TIMEOUT_US 1000000u           /* real time: the firmware's link timeout */
+#define LOCKSTEP_SESSION_TIMEOUT_US 10000000u /* lockstep: a bench stalled by load keeps its run */
 #define MAX_LOG_LAG_US 1000000u
 
 typedef struct {
   int fd;
-  struct sockaddr_in client;
+  struct sockaddr_in client; /* the session's owner (valid while sitl.session.active) */
   socklen_t client_len;
-  bool have_client;
+  bool start_lockstep;       /* --lockstep: the mode a new session finds */
+  bool exit_on_stdin_eof;
 } server_t;
 
 static sitl_t sitl;
@@ -62,7 +73,7 @@ static void send_to(const server_t *srv, const struct sockaddr_in *to, socklen_t
 static void send_to_client(void *ctx, const crtp_packet_t *pk)
 {
   server_t *srv = ctx;
-  if (srv->have_client) {
+  if (sitl.session.active) {
     send_to(srv, &srv->client, srv->client_len, pk);
   }
 }
@@ -96,11 +107,12 @@ static int parse_uint(const char *text, unsigned long max, unsigned long *out)
 
 static void usage(FILE *f)
 {
-  fprintf(f, "usage: cf-sitl [--port N (0..65535, 0 = any free)] [--radio-id 0xNN] [--seed N] [--lockstep]\n");
+  fprintf(f, "usage: cf-sitl [--port N (0..65535, 0 = any free)] [--radio-id 0xNN] [--seed N] [--lockstep]\n"
+             "              [--exit-on-stdin-eof]\n");
 }
 
 static int parse_args(int argc, char **argv, unsigned long *port, unsigned long *radio_id, unsigned long *seed,
-                      bool *lockstep)
+                      server_t *srv)
 {
   for (int i = 1; i < argc; i++) {
     const char *opt = argv[i];
@@ -109,7 +121,11 @@ static int parse_args(int argc, char **argv, unsigned long *port, unsigned long 
       exit(0);
     }
     if (strcmp(opt, "--lockstep") == 0) {
-      *lockstep = true;
+      srv->start_lockstep = true;
+      continue;
+    }
+    if (strcmp(opt, "--exit-on-stdin-eof") == 0) {
+      srv->exit_on_stdin_eof = true;
       continue;
     }
     unsigned long *dst = strcmp(opt, "--port") == 0       ? port
@@ -152,36 +168,62 @@ static int open_socket(server_t *srv, unsigned long port)
   return ntohs(addr.sin_port);
 }
 
-/* Handles one datagram; returns false if it was a null packet (scan probe). */
-static bool handle_datagram(server_t *srv, const uint8_t *buf, size_t n, const struct sockaddr_in *from,
-                            socklen_t from_len)
+static sitl_peer_t peer_of(const struct sockaddr_in *from)
+{
+  sitl_peer_t p = {ntohl(from->sin_addr.s_addr), ntohs(from->sin_port)};
+  return p;
+}
+
+/* Handles one datagram received at wall time now_us. */
+static void handle_datagram(server_t *srv, const uint8_t *buf, size_t n, const struct sockaddr_in *from,
+                            socklen_t from_len, uint64_t now_us)
 {
   if (n == 0 || n > 1u + CRTP_MAX_DATA) {
-    return false; /* not a CRTP packet */
+    return; /* not a CRTP packet */
   }
   if (crtp_header_is_null(buf[0])) {
     crtp_packet_t null_pk;
     crtp_init(&null_pk, CRTP_PORT_LINK, 3);
     send_to(srv, from, from_len, &null_pk);
-    return false;
+    return;
   }
-  srv->client = *from;
-  srv->client_len = from_len;
-  srv->have_client = true;
   crtp_packet_t pk;
   pk.port = (uint8_t)(buf[0] >> 4);
   pk.channel = (uint8_t)(buf[0] & 0x03u);
-  pk.size = (uint8_t)(n - 1u > CRTP_MAX_DATA ? CRTP_MAX_DATA : n - 1u);
+  pk.size = (uint8_t)(n - 1u);
   memcpy(pk.data, &buf[1], pk.size);
+  switch (sitl_session_accept(&sitl.session, peer_of(from), now_us)) {
+    case SITL_FROM_FOREIGN:
+      if (sitl_session_is_connect(&pk)) {
+        crtp_packet_t refusal[SITL_REFUSAL_PACKETS];
+        size_t count = sitl_session_refusal(&sitl.session, refusal);
+        for (size_t i = 0; i < count; i++) {
+          send_to(srv, from, from_len, &refusal[i]);
+        }
+      }
+      return;
+    case SITL_FROM_NEW_OWNER:
+      srv->client = *from;
+      srv->client_len = from_len;
+      break;
+    case SITL_FROM_OWNER:
+      break;
+  }
   sitl_handle(&sitl, &pk);
-  return true;
+}
+
+/* Reads stdin (--exit-on-stdin-eof); false on end of file or a read error. */
+static bool stdin_open(void)
+{
+  uint8_t buf[256];
+  ssize_t n = read(STDIN_FILENO, buf, sizeof(buf));
+  return n > 0 || (n < 0 && (errno == EINTR || errno == EAGAIN));
 }
 
 int main(int argc, char **argv)
 {
   unsigned long port = DEFAULT_PORT, radio_id = DEFAULT_RADIO_ID, seed = 1;
-  bool start_lockstep = false;
-  if (parse_args(argc, argv, &port, &radio_id, &seed, &start_lockstep) != 0) {
+  if (parse_args(argc, argv, &port, &radio_id, &seed, &server) != 0) {
     return 2;
   }
   int bound = open_socket(&server, port);
@@ -194,41 +236,51 @@ int main(int argc, char **argv)
     return 1;
   }
   fc_set_exec_clock(&sitl.drone.core, cpu_ns, NULL, 1000.0f);
-  sitl.lockstep = start_lockstep;
+  sitl.lockstep = server.start_lockstep;
   printf("cf-sitl ready udp://127.0.0.1:%d radio-id 0x%02lx\n", bound, radio_id);
   fflush(stdout);
 
   uint64_t clock_offset = 0 - monotonic_us(); /* DUT time = monotonic + offset, 0 at start */
-  uint64_t last_rx_us = 0;
   bool was_lockstep = false;
   for (;;) {
-    int timeout_ms = -1;
+    uint64_t wall = monotonic_us();
+    uint64_t session_timeout = sitl.lockstep ? LOCKSTEP_SESSION_TIMEOUT_US : SESSION_TIMEOUT_US;
+    uint64_t wait_us = UINT64_MAX;
     if (!sitl.lockstep) {
       if (was_lockstep) {
-        clock_offset = sitl.now_us - monotonic_us(); /* back to real time: time continues */
+        clock_offset = sitl.now_us - wall; /* back to real time: time continues */
       }
-      uint64_t now = monotonic_us() + clock_offset;
+      uint64_t now = wall + clock_offset;
       sitl_log_resync(&sitl.log, now, MAX_LOG_LAG_US);
       sitl_run_until(&sitl, now);
-      if (server.have_client && sitl.now_us - last_rx_us > LINK_TIMEOUT_US) {
-        server.have_client = false;
-        sitl_link_lost(&sitl);
-      }
       uint64_t due = sitl_next_due(&sitl);
-      uint64_t wait_us = due > sitl.now_us ? due - sitl.now_us : 0;
-      if (server.have_client && wait_us > LINK_TIMEOUT_US) {
-        wait_us = LINK_TIMEOUT_US;
-      }
-      timeout_ms = (int)((wait_us + 999u) / 1000u);
+      wait_us = due > sitl.now_us ? due - sitl.now_us : 0;
     }
     was_lockstep = sitl.lockstep;
-    struct pollfd pfd = {server.fd, POLLIN, 0};
-    int r = poll(&pfd, 1, timeout_ms);
+    if (sitl_session_expire(&sitl.session, wall, session_timeout)) {
+      sitl_link_lost(&sitl, server.start_lockstep);
+      continue;
+    }
+    uint64_t deadline = sitl_session_deadline(&sitl.session, session_timeout);
+    if (deadline != UINT64_MAX) {
+      uint64_t to_deadline = deadline > wall ? deadline - wall + 1u : 1u;
+      wait_us = to_deadline < wait_us ? to_deadline : wait_us;
+    }
+    int timeout_ms = wait_us == UINT64_MAX ? -1 : (int)((wait_us + 999u) / 1000u);
+    struct pollfd pfd[2] = {{server.fd, POLLIN, 0}, {STDIN_FILENO, POLLIN, 0}};
+    int r = poll(pfd, server.exit_on_stdin_eof ? 2u : 1u, timeout_ms);
     if (r < 0 && errno != EINTR) {
       perror("cf-sitl: poll");
       return 1;
     }
     if (r <= 0) {
+      continue;
+    }
+    if (server.exit_on_stdin_eof && pfd[1].revents != 0 && !stdin_open()) {
+      fprintf(stderr, "cf-sitl: stdin closed (--exit-on-stdin-eof): exiting\n");
+      return 0;
+    }
+    if ((pfd[0].revents & POLLIN) == 0) {
       continue;
     }
     uint8_t buf[64];
@@ -238,11 +290,10 @@ int main(int argc, char **argv)
     if (n < 0) {
       continue;
     }
+    wall = monotonic_us();
     if (!sitl.lockstep) {
-      sitl_run_until(&sitl, monotonic_us() + clock_offset);
+      sitl_run_until(&sitl, wall + clock_offset);
     }
-    if (handle_datagram(&server, buf, (size_t)n, &from, from_len)) {
-      last_rx_us = sitl.now_us;
-    }
+    handle_datagram(&server, buf, (size_t)n, &from, from_len, wall);
   }
 }

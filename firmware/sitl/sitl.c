@@ -93,6 +93,7 @@ int sitl_init(sitl_t *s, uint8_t radio_id, uint32_t seed, crtp_sink_t out)
     fc_rate_init(&s->tdoa_rates[i], FC_RATE_INTERVAL_MS);
   }
   sitl_evq_init(&s->queue);
+  sitl_session_init(&s->session);
   link_rx_init(&s->link_rx);
   link_tx_init(&s->link_tx, link_emit, s);
   if (sitl_log_init(&s->log, sitl_log_vars, sitl_log_var_count, s) != 0) {
@@ -387,7 +388,9 @@ void sitl_run_until(sitl_t *s, uint64_t t_us)
   }
 }
 
-void sitl_link_lost(sitl_t *s)
+void sitl_link_lost(sitl_t *s, bool lockstep)
 {
   sitl_log_reset(&s->log);
+  s->streams = 0;
+  s->lockstep = lockstep;
 }

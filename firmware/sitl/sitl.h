@@ -25,6 +25,7 @@
 #include "linkframe.h"
 #include "logsys.h"
 #include "paramsys.h"
+#include "session.h"
 
 #define SITL_PROTOCOL_VERSION 12
 #define SITL_FIRMWARE_TAG "cf-sitl 1"
@@ -51,6 +52,7 @@ typedef struct {
   fc_setpoint_t setpoint;  /* latest setpoint issued (zero before the first): ctrltarget.*, fc.v* */
   fc_rate_t tdoa_rates[7]; /* tdoaEngine.st* rates, fed from the engine's counts */
   sitl_counters_t n;
+  sitl_session_t session;  /* who is served (session.h); the server (main.c) keeps it */
   sitl_drone_t drone;
   sitl_log_t log;
   sitl_param_t param;
@@ -68,8 +70,9 @@ void sitl_handle(sitl_t *s, const crtp_packet_t *rx);
 void sitl_run_until(sitl_t *s, uint64_t t_us);
 /* Earliest timed event (log block, radio event, queued injection). */
 uint64_t sitl_next_due(const sitl_t *s);
-/* The client went away (no packet for a while in real time): log blocks are deleted, as the
- * firmware does when its link drops. */
-void sitl_link_lost(sitl_t *s);
+/* The session's client went away (session.h): log blocks are deleted, as the firmware does when
+ * its link drops, the upstream streams stop, and lockstep is set as given (the server's start
+ * mode), so the next client finds cf-sitl as it started. */
+void sitl_link_lost(sitl_t *s, bool lockstep);
 
 #endif

@@ -182,6 +182,7 @@ const sitl_log_var_t sitl_log_vars[] = {
   MEM("sitl", "queueFull", SITL_LOG_UINT32, n.queue_full),
   MEM("sitl", "crtpRx", SITL_LOG_UINT32, n.crtp_rx),
   MEM("sitl", "crtpIgnored", SITL_LOG_UINT32, n.crtp_ignored),
+  MEM("sitl", "foreignDropped", SITL_LOG_UINT32, session.foreign_dropped),
 };
 const uint16_t sitl_log_var_count = (uint16_t)(sizeof(sitl_log_vars) / sizeof(sitl_log_vars[0]));
 

@@ -36,7 +36,7 @@ LOG_VARS = {
     ("tdoaEngine", "tof"): "uint16_t",
     **{("sitl", n): "uint32_t" for n in ("uwbRx", "tdoaBad", "otherRx", "ekfUpdates", "ekfRejected",
                                           "radioEvents", "txCount", "linkErrors", "queueFull",
-                                          "crtpRx", "crtpIgnored")},
+                                          "crtpRx", "crtpIgnored", "foreignDropped")},
 }
 
 PARAMS = {  # name: (type, read-only, default as cflib shows it)
