@@ -15,11 +15,12 @@
  * (address and port) the session's owner; replies and unsolicited packets (log data, link frames)
  * go to the owner only. Packets from any other source are dropped and counted (sitl.foreignDropped);
  * a foreign connect request (15:1) is answered with a console line "cf-sitl busy: session owned by
- * 127.0.0.1:<port>". A null packet (cflib's one-byte 0xFF scan probe) from anyone is answered with
+ * 127.0.0.1:<port>" and held: the latest one held is served when the session ends. A null packet (cflib's one-byte 0xFF scan probe) from anyone is answered with
  * a null packet and touches no session. The session ends when its owner has been silent for 1 s
  * in real time, 10 s in lockstep (a connected cflib sends an echo ping every 0.1 s): its log
  * blocks are deleted (the firmware drops them with its link), upstream streams stop, and cf-sitl
- * returns to its start mode (real time, or frozen with --lockstep) for the next client.
+ * returns to its start mode (real time, or frozen with --lockstep) for the next client (the held
+ * connect request's sender, if any).
  *
  * Real time (default): DUT time is CLOCK_MONOTONIC since start.
  * --lockstep starts frozen at DUT time 0 (as if a lockstep HELLO had come first), so that a lockstep
@@ -174,6 +175,15 @@ static sitl_peer_t peer_of(const struct sockaddr_in *from)
   return p;
 }
 
+static void set_client(server_t *srv, sitl_peer_t peer)
+{
+  memset(&srv->client, 0, sizeof(srv->client));
+  srv->client.sin_family = AF_INET;
+  srv->client.sin_addr.s_addr = htonl(peer.addr);
+  srv->client.sin_port = htons(peer.port);
+  srv->client_len = sizeof(srv->client);
+}
+
 /* Handles one datagram received at wall time now_us. */
 static void handle_datagram(server_t *srv, const uint8_t *buf, size_t n, const struct sockaddr_in *from,
                             socklen_t from_len, uint64_t now_us)
@@ -192,19 +202,20 @@ static void handle_datagram(server_t *srv, const uint8_t *buf, size_t n, const s
   pk.channel = (uint8_t)(buf[0] & 0x03u);
   pk.size = (uint8_t)(n - 1u);
   memcpy(pk.data, &buf[1], pk.size);
-  switch (sitl_session_accept(&sitl.session, peer_of(from), now_us)) {
+  sitl_peer_t peer = peer_of(from);
+  switch (sitl_session_accept(&sitl.session, peer, &pk, now_us)) {
     case SITL_FROM_FOREIGN:
-      if (sitl_session_is_connect(&pk)) {
-        crtp_packet_t refusal[SITL_REFUSAL_PACKETS];
-        size_t count = sitl_session_refusal(&sitl.session, refusal);
-        for (size_t i = 0; i < count; i++) {
-          send_to(srv, from, from_len, &refusal[i]);
-        }
+      return;
+    case SITL_FROM_FOREIGN_CONNECT: {
+      crtp_packet_t refusal[SITL_REFUSAL_PACKETS];
+      size_t count = sitl_session_refusal(&sitl.session, refusal);
+      for (size_t i = 0; i < count; i++) {
+        send_to(srv, from, from_len, &refusal[i]);
       }
       return;
+    }
     case SITL_FROM_NEW_OWNER:
-      srv->client = *from;
-      srv->client_len = from_len;
+      set_client(srv, peer);
       break;
     case SITL_FROM_OWNER:
       break;
@@ -259,6 +270,12 @@ int main(int argc, char **argv)
     was_lockstep = sitl.lockstep;
     if (sitl_session_expire(&sitl.session, wall, session_timeout)) {
       sitl_link_lost(&sitl, server.start_lockstep);
+      sitl_peer_t peer;
+      crtp_packet_t held;
+      if (sitl_session_take_held(&sitl.session, wall, &peer, &held)) {
+        set_client(&server, peer);
+        sitl_handle(&sitl, &held);
+      }
       continue;
     }
     uint64_t deadline = sitl_session_deadline(&sitl.session, session_timeout);

@@ -12,18 +12,43 @@ void sitl_session_init(sitl_session_t *s)
   memset(s, 0, sizeof(*s));
 }
 
-sitl_from_t sitl_session_accept(sitl_session_t *s, sitl_peer_t from, uint64_t now_us)
+static bool same_peer(sitl_peer_t a, sitl_peer_t b)
+{
+  return a.addr == b.addr && a.port == b.port;
+}
+
+/* A client's connect request: the link source request (15:1) that cflib's connect sends first. */
+static bool is_connect(const crtp_packet_t *pk)
+{
+  return pk->port == CRTP_PORT_LINK && pk->channel == LINK_CH_SOURCE;
+}
+
+static void start(sitl_session_t *s, sitl_peer_t owner, uint64_t now_us)
+{
+  s->active = true;
+  s->owner = owner;
+  s->last_rx_us = now_us;
+  s->started++;
+  if (s->held && same_peer(s->held_peer, owner)) {
+    s->held = false; /* its sender is served now */
+  }
+}
+
+sitl_from_t sitl_session_accept(sitl_session_t *s, sitl_peer_t from, const crtp_packet_t *pk, uint64_t now_us)
 {
   if (!s->active) {
-    s->active = true;
-    s->owner = from;
-    s->last_rx_us = now_us;
-    s->started++;
+    start(s, from, now_us);
     return SITL_FROM_NEW_OWNER;
   }
-  if (from.addr != s->owner.addr || from.port != s->owner.port) {
+  if (!same_peer(from, s->owner)) {
     s->foreign_dropped++;
-    return SITL_FROM_FOREIGN;
+    if (!is_connect(pk)) {
+      return SITL_FROM_FOREIGN;
+    }
+    s->held = true;
+    s->held_peer = from;
+    s->held_pk = *pk;
+    return SITL_FROM_FOREIGN_CONNECT;
   }
   s->last_rx_us = now_us;
   return SITL_FROM_OWNER;
@@ -46,9 +71,15 @@ uint64_t sitl_session_deadline(const sitl_session_t *s, uint64_t timeout_us)
   return s->last_rx_us > UINT64_MAX - timeout_us ? UINT64_MAX : s->last_rx_us + timeout_us;
 }
 
-bool sitl_session_is_connect(const crtp_packet_t *pk)
+bool sitl_session_take_held(sitl_session_t *s, uint64_t now_us, sitl_peer_t *peer, crtp_packet_t *pk)
 {
-  return pk->port == CRTP_PORT_LINK && pk->channel == LINK_CH_SOURCE;
+  if (s->active || !s->held) {
+    return false;
+  }
+  *peer = s->held_peer;
+  *pk = s->held_pk;
+  start(s, *peer, now_us);
+  return true;
 }
 
 /* Decimal digits of v at out; returns how many. */

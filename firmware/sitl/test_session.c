@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* Sessions (session.h): the first source owns the session, every other one is foreign and
  * counted, a silent owner's session expires (wall time, any mode), the refusal a foreign connect
- * request gets, and what the end of a session resets in the SITL (sitl_link_lost). */
+ * request gets and its turn when the session ends, and what the end of a session resets in the SITL (sitl_link_lost). */
 #include <string.h>
 
 #include "link_test.h"
@@ -10,18 +10,30 @@
 
 #define LOCALHOST 0x7F000001u
 
+static crtp_packet_t packet(uint8_t port, uint8_t channel, uint8_t first)
+{
+  crtp_packet_t pk;
+  crtp_init(&pk, port, channel);
+  pk.data[0] = first;
+  pk.size = 1;
+  return pk;
+}
+
 static void test_owner_and_foreign(void)
 {
   sitl_session_t s;
   sitl_session_init(&s);
   sitl_peer_t a = {LOCALHOST, 40000}, b = {LOCALHOST, 40001}, c = {0x7F000002u, 40000};
+  crtp_packet_t reset = packet(CRTP_PORT_LOG, 1, 0x05);
+  crtp_packet_t echo = packet(CRTP_PORT_LINK, 0, 0x00);
   CHECK_EQ(sitl_session_deadline(&s, 1000), UINT64_MAX);
-  CHECK_EQ(sitl_session_accept(&s, a, 100), SITL_FROM_NEW_OWNER);
+  CHECK_EQ(sitl_session_accept(&s, a, &echo, 100), SITL_FROM_NEW_OWNER);
   CHECK_EQ(s.started, 1);
-  CHECK_EQ(sitl_session_accept(&s, a, 200), SITL_FROM_OWNER);
-  CHECK_EQ(sitl_session_accept(&s, b, 300), SITL_FROM_FOREIGN); /* same address, other port */
-  CHECK_EQ(sitl_session_accept(&s, c, 300), SITL_FROM_FOREIGN); /* same port, other address */
+  CHECK_EQ(sitl_session_accept(&s, a, &reset, 200), SITL_FROM_OWNER);
+  CHECK_EQ(sitl_session_accept(&s, b, &reset, 300), SITL_FROM_FOREIGN); /* same address, other port */
+  CHECK_EQ(sitl_session_accept(&s, c, &echo, 300), SITL_FROM_FOREIGN);  /* same port, other address */
   CHECK_EQ(s.foreign_dropped, 2);
+  CHECK(!s.held);
   /* foreign traffic does not keep the session alive */
   CHECK_EQ(sitl_session_deadline(&s, 1000), 1200);
   CHECK(!sitl_session_expire(&s, 1200, 1000));
@@ -29,14 +41,48 @@ static void test_owner_and_foreign(void)
   CHECK(sitl_session_expire(&s, 1201, 1000));
   CHECK(!s.active);
   CHECK(!sitl_session_expire(&s, 5000, 1000)); /* already over */
+  sitl_peer_t peer;
+  crtp_packet_t pk;
+  CHECK(!sitl_session_take_held(&s, 5000, &peer, &pk)); /* nothing held */
   /* the next client owns a new session; the count of foreign packets carries on */
-  CHECK_EQ(sitl_session_accept(&s, b, 6000), SITL_FROM_NEW_OWNER);
-  CHECK_EQ(sitl_session_accept(&s, a, 6001), SITL_FROM_FOREIGN);
+  CHECK_EQ(sitl_session_accept(&s, b, &reset, 6000), SITL_FROM_NEW_OWNER);
+  CHECK_EQ(sitl_session_accept(&s, a, &reset, 6001), SITL_FROM_FOREIGN);
   CHECK_EQ(s.started, 2);
   CHECK_EQ(s.foreign_dropped, 3);
   /* a wall clock that steps back never expires a session, a deadline never wraps */
   CHECK(!sitl_session_expire(&s, 10, 1000));
   CHECK_EQ(sitl_session_deadline(&s, UINT64_MAX - 10), UINT64_MAX);
+}
+
+static void test_held_connect(void)
+{
+  sitl_session_t s;
+  sitl_session_init(&s);
+  sitl_peer_t a = {LOCALHOST, 40000}, b = {LOCALHOST, 40001}, c = {LOCALHOST, 40002};
+  crtp_packet_t source = packet(CRTP_PORT_LINK, 1, 0x00);
+  sitl_peer_t peer;
+  crtp_packet_t pk;
+  CHECK_EQ(sitl_session_accept(&s, a, &source, 0), SITL_FROM_NEW_OWNER); /* a connect, no session: served */
+  CHECK(!s.held);
+  CHECK_EQ(sitl_session_accept(&s, b, &source, 10), SITL_FROM_FOREIGN_CONNECT);
+  CHECK_EQ(sitl_session_accept(&s, c, &source, 20), SITL_FROM_FOREIGN_CONNECT); /* the latest is held */
+  CHECK_EQ(s.foreign_dropped, 2);
+  CHECK(!sitl_session_take_held(&s, 30, &peer, &pk)); /* the session is live */
+  CHECK_EQ(sitl_session_accept(&s, a, &source, 500), SITL_FROM_OWNER);
+  CHECK(sitl_session_expire(&s, 1501, 1000));
+  CHECK(sitl_session_take_held(&s, 1501, &peer, &pk));
+  CHECK(s.active && s.owner.port == 40002 && peer.port == 40002 && peer.addr == LOCALHOST);
+  CHECK(pk.port == CRTP_PORT_LINK && pk.channel == 1 && pk.size == 1);
+  CHECK_EQ(s.started, 2);
+  CHECK(!s.held);
+  CHECK_EQ(sitl_session_deadline(&s, 1000), 2501);
+  CHECK_EQ(sitl_session_accept(&s, c, &source, 1600), SITL_FROM_OWNER);
+  CHECK_EQ(sitl_session_accept(&s, b, &source, 1700), SITL_FROM_FOREIGN_CONNECT);
+  /* a held client that comes back on its own once the session is free is served as a new owner,
+   * and its held request is dropped */
+  CHECK(sitl_session_expire(&s, 2601, 1000));
+  CHECK_EQ(sitl_session_accept(&s, b, &source, 2602), SITL_FROM_NEW_OWNER);
+  CHECK(!s.held);
 }
 
 static void test_refusal(void)
@@ -46,7 +92,8 @@ static void test_refusal(void)
   sitl_session_init(&s);
   CHECK_EQ(sitl_session_refusal(&s, out), 0);
   sitl_peer_t owner = {LOCALHOST, 54321};
-  (void)sitl_session_accept(&s, owner, 0);
+  crtp_packet_t any = packet(CRTP_PORT_LINK, 0, 0);
+  (void)sitl_session_accept(&s, owner, &any, 0);
   size_t n = sitl_session_refusal(&s, out);
   CHECK_EQ(n, 2);
   char text[2 * CRTP_MAX_DATA + 1];
@@ -63,19 +110,11 @@ static void test_refusal(void)
   /* the longest address and port still fit */
   sitl_session_init(&s);
   sitl_peer_t widest = {0xFFFFFFFFu, 65535};
-  (void)sitl_session_accept(&s, widest, 0);
+  (void)sitl_session_accept(&s, widest, &any, 0);
   n = sitl_session_refusal(&s, out);
   CHECK_EQ(n, 2);
   CHECK_EQ(out[0].size + out[1].size, strlen("cf-sitl busy: session owned by 255.255.255.255:65535\n"));
   CHECK(out[1].data[out[1].size - 1u] == '\n');
-
-  crtp_packet_t pk;
-  crtp_init(&pk, CRTP_PORT_LINK, 1);
-  CHECK(sitl_session_is_connect(&pk));
-  crtp_init(&pk, CRTP_PORT_LINK, 0);
-  CHECK(!sitl_session_is_connect(&pk));
-  crtp_init(&pk, CRTP_PORT_LOG, 1);
-  CHECK(!sitl_session_is_connect(&pk));
 }
 
 static void discard(void *ctx, const crtp_packet_t *pk)
@@ -117,6 +156,7 @@ static void test_link_lost(void)
 int main(void)
 {
   test_owner_and_foreign();
+  test_held_connect();
   test_refusal();
   test_link_lost();
   return LINK_TEST_EXIT("test_session");

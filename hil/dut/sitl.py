@@ -67,8 +67,8 @@ class SitlDut(CflibDut):
         self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 (lives as long as the process)
         self.process = subprocess.Popen(
             [str(binary), "--port", "0", "--radio-id", f"0x{self.radio_id:02x}", "--seed", str(self.seed),
-             "--lockstep"],
-            stdout=subprocess.PIPE, stderr=self._stderr, text=True)
+             "--lockstep", "--exit-on-stdin-eof"],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
         stdout = self.process.stdout
         if stdout is None:
             raise DutError("cf-sitl: no stdout pipe")
