@@ -22,14 +22,17 @@ EXIT_WAIT_S = 5.0
 """How long cf-sitl may take to notice the end of its stdin (it polls it with its socket)."""
 NULL_PACKET = b"\xff"
 
-# A bench in miniature: SitlDut started from a thread that has ended by the time the bench is
-# killed (a parent-death signal tied to that thread would have killed cf-sitl already), then the
-# uri and cf-sitl's pid on stdout, then nothing until it is killed.
+# A bench in miniature: the sitl kind's DUT (hil.dut.registry) started from a thread that has
+# ended by the time the bench is killed (a parent-death signal tied to that thread would have
+# killed cf-sitl already), then the uri and cf-sitl's pid on stdout, then nothing until killed.
 BENCH = """
 import sys, threading
 from pathlib import Path
+from hil.dut.base import DutSetup
+from hil.dut.registry import SITL
 from hil.dut.sitl import SitlDut
-dut = SitlDut(0x26, 1, Path(sys.argv[1]))
+dut = SITL.open("sitl", DutSetup(0x26, 1, Path(sys.argv[1])))
+assert isinstance(dut, SitlDut)
 starter = threading.Thread(target=dut.start)
 starter.start()
 starter.join()
