@@ -266,6 +266,7 @@ int main(int argc, char **argv)
       sitl_run_until(&sitl, now);
       uint64_t due = sitl_next_due(&sitl);
       wait_us = due > sitl.now_us ? due - sitl.now_us : 0;
+      wait_us = wait_us > SESSION_TIMEOUT_US ? SESSION_TIMEOUT_US : wait_us; /* a bounded poll */
     }
     was_lockstep = sitl.lockstep;
     if (sitl_session_expire(&sitl.session, wall, session_timeout)) {
