@@ -13,9 +13,10 @@
  *
  * Sessions (session.h): the first non-null packet while no session is live makes its source
  * (address and port) the session's owner; replies and unsolicited packets (log data, link frames)
- * go to the owner only. Packets from any other source are dropped and counted (sitl.foreignDropped);
- * a foreign connect request (15:1) is answered with a console line "cf-sitl busy: session owned by
- * 127.0.0.1:<port>" and held: the latest one held is served when the session ends. A null packet (cflib's one-byte 0xFF scan probe) from anyone is answered with
+ * go to the owner only. Packets from any other source are dropped and counted
+ * (sitl.foreignDropped); a foreign connect request (15:1) is answered with a console line
+ * "cf-sitl busy: session owned by 127.0.0.1:<port>" and held: the latest one held is served when
+ * the session ends. A null packet (cflib's one-byte 0xFF scan probe) from anyone is answered with
  * a null packet and touches no session. The session ends when its owner has been silent for 1 s
  * in real time, 10 s in lockstep (a connected cflib sends an echo ping every 0.1 s): its log
  * blocks are deleted (the firmware drops them with its link), upstream streams stop, and cf-sitl
