@@ -105,8 +105,9 @@ class SitlDut(CflibDut):
                 except subprocess.TimeoutExpired:
                     self.process.kill()
                     self.process.wait()
-            if self.process.stdout is not None:
-                self.process.stdout.close()
+            for pipe in (self.process.stdin, self.process.stdout):
+                if pipe is not None:
+                    pipe.close()
             self.process = None
         if self._stderr is not None:
             self._stderr.close()
