@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import sys
 from collections.abc import Sequence
@@ -19,6 +20,7 @@ from hil.dut.replay import ReplayDut
 from hil.dut.world_only import run_world_only
 from hil.link.capacity import LinkCapacityError
 from hil.link.formation_table import TableError
+from hil.live import DEFAULT_HOST, DEFAULT_PORT, LivePublisher, is_loopback
 from hil.profile import MEASURE_S, PIL_SHIFT, WARMUP_S, ProfileError, ProfileOptions, run_profile
 from hil.recording import RecordingError, install_sigterm_handler
 from hil.recording.recover import recover
@@ -62,15 +64,33 @@ def _cmd_run(args: argparse.Namespace) -> int:
     for variant in variants:  # every input is checked before the first run starts
         prepare(args.scenario, variant, budget_dir)
     install_sigterm_handler()
+    live = _live_view(args)
     options = RunOptions(dut=args.dut, record_dir=Path(args.record_dir), seed=args.seed,
-                         budget_dir=budget_dir, report=not args.no_report, progress=progress)
+                         budget_dir=budget_dir, report=not args.no_report, progress=progress,
+                         live=None if live is None else live.tap)
     worst = 0
-    for variant in variants:
-        result = run_scenario(args.scenario, variant, options)
-        print(summary(result), flush=True)
-        if result.failure or result.verdict_failures():
-            worst = 1
+    with live or contextlib.nullcontext():
+        for variant in variants:
+            result = run_scenario(args.scenario, variant, options)
+            print(summary(result), flush=True)
+            if result.failure or result.verdict_failures():
+                worst = 1
+    if live is not None:
+        print(f"live view: {live.stats.describe()}")
     return worst
+
+
+def _live_view(args: argparse.Namespace) -> LivePublisher | None:
+    """The live view of ``hil run --live`` (None without --live), its address printed."""
+    if not args.live:
+        return None
+    host = args.live_host
+    if not is_loopback(host):
+        print(f"hil run: warning: --live-host {host}: the live view is open to every machine that can "
+              "reach this one (no authentication, no encryption)", file=sys.stderr)
+    live = LivePublisher(host, args.live_port)
+    print(f"live view: {live.url} (Foxglove: Open connection, Foxglove WebSocket)", flush=True)
+    return live
 
 
 RECORD_TOPICS = ("/dut/log/*", "/dut/setpoint", "/bench/health", "/events", "/budgets")
@@ -165,6 +185,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--record-dir", default="out/recordings", help="recordings directory")
     run.add_argument("--budget-dir", default=str(DEFAULT_BUDGET_DIR), help="budget TOML directory")
     run.add_argument("--no-report", action="store_true", help="do not write the plots and tables")
+    run.add_argument("--live", action="store_true",
+                     help="stream the run to Foxglove (WebSocket) as it happens, with the recording's topics")
+    run.add_argument("--live-host", default=DEFAULT_HOST,
+                     help=f"address the live view listens on (default {DEFAULT_HOST}: this machine only)")
+    run.add_argument("--live-port", type=int, default=DEFAULT_PORT,
+                     help=f"port of the live view (default {DEFAULT_PORT}, Foxglove's)")
     run.set_defaults(func=_cmd_run)
 
     record = sub.add_parser("record", help="run the scenarios on a DUT (default SITL), trim the recordings")

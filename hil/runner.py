@@ -47,6 +47,7 @@ from hil.link.formation_table import encode_table
 from hil.plant import Plant
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import part_path
+from hil.recording.writer import RecordTap
 from hil.report.build import build_report
 from hil.scheduler import LockstepScheduler, RealtimeScheduler, Window
 
@@ -81,6 +82,8 @@ class RunOptions:
     """Log blocks started besides LOG_BLOCKS (same form; each fits one CRTP log packet, 26 bytes)."""
     duration_s: float | None = None
     """Virtual seconds to run instead of the scenario's duration_s (no scenario event may lie beyond)."""
+    live: RecordTap | None = None
+    """Also hand the recording's records to this tap as they are written (``hil.live.LivePublisher.tap``)."""
 
 
 @dataclass
@@ -389,7 +392,8 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
     setup = DutSetup(scenario.dut.radio_id, seed, options.record_dir / ".cflib-cache")
     with kind.open(options.dut, setup) as dut:
         clock = RunClock.start("virtual" if lockstep else "host")
-        with Recorder(path, _provenance(scenario, seed, dut), clock, overwrite=True) as recorder:
+        with Recorder(path, _provenance(scenario, seed, dut), clock, overwrite=True,
+                      tap=options.live) as recorder:
             rec = _Recording(recorder)
             recorder.formation(_targets(scenario))
             recorder.scenario(Path(scenario.path).read_text(encoding="utf-8"))

@@ -21,7 +21,7 @@ import signal
 import subprocess
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import FrameType, TracebackType
@@ -54,6 +54,10 @@ START_TIMEOUT_S = 60.0
 RESERVED_METADATA = ("provenance", "clock", "dut_clock")
 BROADCAST = "*"
 """``receiver`` of a frame the DUT transmitted: every agent in range may hear it."""
+
+RecordTap = Callable[[Sequence[tuple[Any, ...]]], None]
+"""Given every batch of records the recorder hands its writer process (the tuples of
+``writer_process``), on the recorder's feeder thread: it must return at once (the live view)."""
 
 
 class RecorderError(RuntimeError):
@@ -92,6 +96,7 @@ class Recorder:
         *,
         overwrite: bool = False,
         idle_flush: bool = True,
+        tap: RecordTap | None = None,
     ) -> None:
         final = Path(path)
         if final.suffix != ".mcap":
@@ -101,6 +106,7 @@ class Recorder:
             self.provenance["created"] = utc_iso(time.time_ns())
         self.clock = clock
         self._final = final
+        self._tap = tap
         self._process = _start_writer(final, overwrite, clock.wall0_ns, idle_flush)
         self._dut = DutClockMap()
         self._items: list[tuple[Any, ...]] = [
@@ -441,6 +447,8 @@ class Recorder:
                     items = self._last_records("the program ended without closing the recorder")
                 stdin.write(wp.encode(items))
                 stdin.flush()
+                if self._tap is not None:
+                    self._tap(items)
                 messages = sum(1 for record in items if record[0] == wp.MESSAGE)
                 with self._flush_done:
                     self._written += messages
