@@ -63,8 +63,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
     budget_dir = Path(args.budget_dir)
     for variant in variants:  # every input is checked before the first run starts
         prepare(args.scenario, variant, budget_dir)
-    install_sigterm_handler()
     live = _live_view(args)
+    install_sigterm_handler()
     options = RunOptions(dut=args.dut, record_dir=Path(args.record_dir), seed=args.seed,
                          budget_dir=budget_dir, report=not args.no_report, progress=progress,
                          live=None if live is None else live.tap)

@@ -90,7 +90,7 @@ class LiveStats:
 
     def describe(self) -> str:
         return (f"{self.published} messages published, {self.thinned} thinned to {MAX_RATE_HZ:g} Hz, "
-                f"{self.unwatched} not subscribed, {self.dropped} dropped (the live view fell behind)")
+                f"{self.unwatched} not subscribed, {self.dropped} dropped as the live view fell behind")
 
 
 def is_loopback(host: str) -> bool:
@@ -132,7 +132,6 @@ class LivePublisher:
         self._lock = threading.Lock()
         self._wake = threading.Event()
         self._closing = False
-        self._closed = False
         self._runs = 0
         self._last_kept: dict[str, int] = {}
         self._last_log_time = 0
@@ -173,9 +172,8 @@ class LivePublisher:
     def close(self) -> None:
         """Publish what is queued, linger ``LINGER_S`` if a viewer is subscribed, stop the server.
         Idempotent. Records tapped after ``close`` are not published."""
-        if self._closed:
+        if self._closing:
             return
-        self._closed = True
         self._closing = True
         self._wake.set()
         self._thread.join()

@@ -28,7 +28,7 @@ from mcap.reader import make_reader
 from websockets.typing import Subprotocol
 
 from emulator.scenario import load_scenario
-from hil.cli import build_parser
+from hil import cli
 from hil.dut.base import Dut
 from hil.live import DEFAULT_HOST, DEFAULT_PORT, LivePublisher, is_loopback
 from hil.live.publisher import MIN_GAP_NS
@@ -204,11 +204,19 @@ def _server(**kwargs: Any) -> Iterator[LivePublisher]:
 
 
 def test_the_live_view_listens_on_loopback_only_by_default() -> None:
-    args = build_parser().parse_args(["run", SCENARIO, "--live"])
+    args = cli.build_parser().parse_args(["run", SCENARIO, "--live"])
     assert (args.live_host, args.live_port) == (DEFAULT_HOST, DEFAULT_PORT) == ("127.0.0.1", 8765)
     with _server() as live:
         assert _listening(live.port) == {"127.0.0.1"}
         assert live.url == f"ws://127.0.0.1:{live.port}"
+
+
+def test_another_live_host_is_warned_about_and_a_failed_bind_names_host_and_port(
+        capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["run", SCENARIO, "--live", "--live-host", "192.0.2.1", "--live-port", "1"]) == 2
+    err = capsys.readouterr().err  # 192.0.2.1 (TEST-NET-1) is no address of this machine: nothing listens
+    assert "warning: --live-host 192.0.2.1: the live view is open to every machine" in err
+    assert "hil run: live view: cannot listen on 192.0.2.1:1: " in err
 
 
 def test_only_loopback_hosts_count_as_this_machine() -> None:
