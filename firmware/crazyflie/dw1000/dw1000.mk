@@ -50,14 +50,22 @@ dw1000-test: $(FW_DW_TEST_BINS) $(FW_DW_FUZZ) $(FW_DW_SEEDS_STAMP)
 
 dw1000-lint: $(FW_DW_OUT)/arm/no-globals.stamp $(FW_DW_TEST_BINS)
 
+# Which firmware tree the objects below come from: rewritten (so they are rebuilt) when
+# CRAZYFLIE_BASE names another one.
+FW_DW_TREE := $(FW_DW_OUT)/bitcraze/tree
+.PHONY: dw1000-other-tree
+dw1000-other-tree:
+$(FW_DW_TREE): $$(if $$(filter $$(CF_FIRMWARE_DIR),$$(if $$(wildcard $$@),$$(file < $$@))),,dw1000-other-tree)
+	@mkdir -p $(@D) && echo '$(CF_FIRMWARE_DIR)' > $@
+
 # Bitcraze's libdw1000, with its own flags (plain, and with the sanitizers added).
 $(FW_DW_OUT)/bitcraze/%.o: $$(FW_DW_LIBDW_DIR)/src/%.c $$(FW_DW_LIBDW_HDRS) $$(CF_FIRMWARE_STAMP) \
-                           | $$(CF_FIRMWARE_CHECK)
+                           $(FW_DW_TREE) | $$(CF_FIRMWARE_CHECK)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(FW_DW_BITCRAZE_CFLAGS) $(FW_DW_LIBDW_INC) -c -o $@ $<
 
 $(FW_DW_OUT)/bitcraze/san/%.o: $$(FW_DW_LIBDW_DIR)/src/%.c $$(FW_DW_LIBDW_HDRS) $$(CF_FIRMWARE_STAMP) \
-                               | $$(CF_FIRMWARE_CHECK)
+                               $(FW_DW_TREE) | $$(CF_FIRMWARE_CHECK)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(FW_DW_BITCRAZE_CFLAGS) -O1 -fno-omit-frame-pointer -fsanitize=address,undefined \
 	  -fno-sanitize-recover=all $(FW_DW_LIBDW_INC) -c -o $@ $<
