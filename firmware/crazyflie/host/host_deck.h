@@ -1,0 +1,17 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* The host shim under Bitcraze's Loco deck driver: the deck SPI, GPIO and EXTI functions
+ * locodeck.c calls, answered by the fake DW1000 (firmware/crazyflie/dw1000/fake_dw1000.h), and
+ * the few platform functions the Loco path needs from modules this build leaves out. */
+#ifndef HOST_DECK_H
+#define HOST_DECK_H
+
+#include "fake_dw1000.h"
+
+/* The chip under the deck's chip select (DECK_GPIO_IO1) and IRQ pin (DECK_GPIO_RX1). Access it
+ * from tasks only inside taskENTER_CRITICAL / taskEXIT_CRITICAL: uwbTask may preempt. */
+extern fake_dw1000_t host_dw1000;
+
+/* locodeck.c's interrupt handler (not in its header). */
+void EXTI11_Callback(void);
+
+#endif
