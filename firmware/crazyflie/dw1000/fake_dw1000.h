@@ -2,10 +2,11 @@
 /*
  * A DW1000 register model that answers Bitcraze's libdw1000 over SPI as the chip would, so the
  * Loco deck driver (locodeck.c), its algorithms and the TDoA engine handle every injected frame
- * as a reception (docs/crazyflie_port.md §3, §4). Portable C: no OS, no allocation, no globals;
- * all state in fake_dw1000_t, which the caller allocates; time is passed in.
+ * as a reception (locodeck.c: EXTI -> uwbTask -> dwHandleInterrupt -> the algorithm's rx
+ * callback). Portable C: no OS, no allocation, no globals; all state in fake_dw1000_t, which the
+ * caller allocates; time is passed in.
  *
- * SPI (DW1000 user manual §2.2): a transaction is everything sent while the chip select is low:
+ * SPI (the DW1000 user manual's transaction formats): a transaction is everything sent while the chip select is low:
  * a header of 1-3 bytes, then data. Header byte 0: bit 7 write, bit 6 a sub-address follows,
  * bits 5-0 the register id. Byte 1 (if bit 6): bit 7 a third byte follows, bits 6-0 the low 7
  * bits of the sub-address; byte 2: its bits 14-7. Data bytes then read or write the register

@@ -8,9 +8,10 @@
 # FreeRTOSConfig.h), the test harness (tests/test_loco_host.c) and its checker
 # (loco_host_check.py, against emulator/tdoa_engine.py).
 #
-#   build/fw/crazyflie/host/test_loco_host   the harness (input: frames; output: records)
-#   crazyflie-host-test                      lps_static, 3 s of 0x26's frames, paced in real time
-#                                            by FreeRTOS's POSIX tick: about 5 s (in make test)
+#   build/fw/crazyflie/host/plain/test_loco_host, san/…   the harness (input: frames; output:
+#                                            records), plain and under ASan+UBSan (all of it)
+#   crazyflie-host-test                      both on lps_static, 3 s of 0x26's frames, paced in
+#                                            real time by FreeRTOS's POSIX tick: about 10 s
 #
 # The tree's autoconf.h is `make cf2_defconfig silentoldconfig`'s, generated in a shadow of the tree (links to
 # its entries, its own build/), so nothing is written into the tree. TDoA3 is forced
@@ -24,7 +25,7 @@
 
 FW_CFH_DIR  := firmware/crazyflie/host
 FW_CFH_OUT  := $(FW_BUILD)/crazyflie/host
-FW_CFH_BIN  := $(FW_CFH_OUT)/test_loco_host
+FW_CFH_BINS := $(FW_CFH_OUT)/plain/test_loco_host $(FW_CFH_OUT)/san/test_loco_host
 FW_CFH_TREE := $(FW_CFH_OUT)/tree
 FW_CFH_AUTOCONF_STAMP := $(FW_CFH_OUT)/autoconf.stamp
 FW_CFH_OWN_SRCS := $(FW_CFH_DIR)/host_deck.c $(FW_CFH_DIR)/tests/test_loco_host.c $(FW_DW_SRCS)
@@ -55,15 +56,19 @@ FW_CFH_TREE_INC = $(FW_CFH_TREE)/build/include/generated \
 # registers. ARM_MATH_CM4 and __FPU_PRESENT as the tree's Makefile sets them; __fp16 is ARM's.
 FW_CFH_DEFS := -D__TRACE_H__ -D__fp16=_Float16 -DCONFIG_DECK_LOCO_ALGORITHM_TDOA3 -DARM_MATH_CM4 \
                -D__FPU_PRESENT=1
-FW_CFH_BITCRAZE_CFLAGS := -std=gnu11 -O2 -g -w -fno-math-errno
-FW_CFH_OWN_CFLAGS := $(filter-out -std=c11,$(HOST_CFLAGS)) -std=gnu11
+FW_CFH_SAN := -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+FW_CFH_BITCRAZE_CFLAGS_plain := -std=gnu11 -O2 -g -w -fno-math-errno
+FW_CFH_BITCRAZE_CFLAGS_san   := -std=gnu11 -O1 -g -w -fno-math-errno $(FW_CFH_SAN)
+FW_CFH_OWN_CFLAGS_plain := $(filter-out -std=c11,$(HOST_CFLAGS)) -std=gnu11
+FW_CFH_OWN_CFLAGS_san   := $(filter-out -std=c11,$(SAN_CFLAGS)) -std=gnu11
 
 FW_TEST_TARGETS += crazyflie-host-test
 
 .PHONY: crazyflie-host-test
 
-crazyflie-host-test: $(FW_CFH_BIN) $(FW_CFH_DIR)/loco_host_check.py | $(VENV_STAMP)
-	@$(PY) $(FW_CFH_DIR)/loco_host_check.py --binary $(FW_CFH_BIN) --work $(FW_CFH_OUT)/run
+crazyflie-host-test: $(FW_CFH_BINS) $(FW_CFH_DIR)/loco_host_check.py | $(VENV_STAMP)
+	@set -e; for bin in $(FW_CFH_BINS); do \
+	  $(PY) $(FW_CFH_DIR)/loco_host_check.py --binary $$bin --work $$(dirname $$bin)/run; done
 
 # `make cf2_defconfig` in a shadow of the tree, run as the tree's own make (no MAKEFLAGS).
 $(FW_CFH_AUTOCONF_STAMP): $(FW_DW_TREE) $$(CF_FIRMWARE_STAMP) | $$(CF_FIRMWARE_CHECK)
@@ -76,19 +81,22 @@ $(FW_CFH_AUTOCONF_STAMP): $(FW_DW_TREE) $$(CF_FIRMWARE_STAMP) | $$(CF_FIRMWARE_C
 	@test -f '$(FW_CFH_TREE)/build/include/generated/autoconf.h'
 	@touch $@
 
-# Bitcraze's and FreeRTOS's objects, one archive (the sources are the pinned tree's: they change
-# only with the tree, and then all of them do).
-$(FW_CFH_OUT)/bitcraze.a: $$(FW_CFH_BITCRAZE_SRCS) $(FW_CFH_AUTOCONF_STAMP) $(wildcard $(FW_CFH_DIR)/shim/*.h)
-	@rm -rf $(FW_CFH_OUT)/bitcraze && mkdir -p $(FW_CFH_OUT)/bitcraze
-	@echo "crazyflie host: compiling $(words $(FW_CFH_BITCRAZE_SRCS)) files of $(CF_FIRMWARE_DIR)"
+# Kept: pattern-rule intermediates that make would delete otherwise.
+.SECONDARY: $(FW_CFH_OUT)/plain/bitcraze.a $(FW_CFH_OUT)/san/bitcraze.a
+
+# Bitcraze's and FreeRTOS's objects, one archive per build (the sources are the pinned tree's: they
+# change only with the tree, and then all of them do).
+$(FW_CFH_OUT)/%/bitcraze.a: $$(FW_CFH_BITCRAZE_SRCS) $(FW_CFH_AUTOCONF_STAMP) $(wildcard $(FW_CFH_DIR)/shim/*.h)
+	@rm -rf $(@D)/bitcraze && mkdir -p $(@D)/bitcraze
+	@echo "crazyflie host ($*): compiling $(words $(FW_CFH_BITCRAZE_SRCS)) files of $(CF_FIRMWARE_DIR)"
 	@set -e; for src in $(FW_CFH_BITCRAZE_SRCS); do \
-	  $(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS) $(FW_CFH_DEFS) -I$(FW_CFH_DIR)/shim \
-	    $(addprefix -I,$(FW_CFH_TREE_INC)) -c -o $(FW_CFH_OUT)/bitcraze/$$(basename $$src .c).o $$src; done
-	@rm -f $@ && ar rcs $@ $(FW_CFH_OUT)/bitcraze/*.o
+	  $(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS_$*) $(FW_CFH_DEFS) -I$(FW_CFH_DIR)/shim \
+	    $(addprefix -I,$(FW_CFH_TREE_INC)) -c -o $(@D)/bitcraze/$$(basename $$src .c).o $$src; done
+	@rm -f $@ && ar rcs $@ $(@D)/bitcraze/*.o
 
 # The project's files with warnings as errors, the tree's headers as system headers. gnu11: the
 # FreeRTOS POSIX port's headers need the POSIX declarations.
-$(FW_CFH_BIN): $(FW_CFH_OWN_SRCS) $(FW_CFH_OWN_HDRS) $(FW_CFH_OUT)/bitcraze.a
-	$(HOST_CC) $(FW_CFH_OWN_CFLAGS) $(FW_CFH_DEFS) -I$(FW_CFH_DIR) -I$(FW_CFH_DIR)/shim $(FW_DW_INC) \
-	  $(addprefix -isystem ,$(FW_CFH_TREE_INC)) -o $@ $(FW_CFH_OWN_SRCS) $(FW_CFH_OUT)/bitcraze.a \
+$(FW_CFH_OUT)/%/test_loco_host: $(FW_CFH_OWN_SRCS) $(FW_CFH_OWN_HDRS) $(FW_CFH_OUT)/%/bitcraze.a
+	$(HOST_CC) $(FW_CFH_OWN_CFLAGS_$*) $(FW_CFH_DEFS) -I$(FW_CFH_DIR) -I$(FW_CFH_DIR)/shim $(FW_DW_INC) \
+	  $(addprefix -isystem ,$(FW_CFH_TREE_INC)) -o $@ $(FW_CFH_OWN_SRCS) $(@D)/bitcraze.a \
 	  -Wl,--wrap=tdoaEngineProcessPacketFiltered -lpthread -lm

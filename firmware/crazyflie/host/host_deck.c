@@ -8,6 +8,7 @@
 #include <stdlib.h>
 
 #include "FreeRTOS.h"
+#include "task.h"
 #include "deck.h"
 #include "log.h"
 #include "cfassert.h"
@@ -34,6 +35,7 @@ const deckPin_t DECK_GPIO_SCK = {.id = 10};
 const deckPin_t DECK_GPIO_MISO = {.id = 11};
 const deckPin_t DECK_GPIO_MOSI = {.id = 12};
 
+static bool irq_seen; /* the IRQ level at the edge detector's last look */
 static bool cs_low;
 static bool cs_fresh; /* the next exchange is the first since the chip select went low */
 
@@ -47,8 +49,21 @@ bool spiExchange(size_t length, const uint8_t *data_tx, uint8_t *data_rx)
   if (cs_low) {
     fake_dw1000_spi(&host_dw1000, data_tx, data_rx, length, cs_fresh);
     cs_fresh = false;
+    host_deck_poll_irq();
   }
   return true;
+}
+
+void host_deck_poll_irq(void)
+{
+  taskENTER_CRITICAL();
+  bool level = fake_dw1000_irq(&host_dw1000);
+  bool rose = level && !irq_seen;
+  irq_seen = level;
+  taskEXIT_CRITICAL();
+  if (rose) {
+    EXTI11_Callback();
+  }
 }
 
 void pinMode(const deckPin_t pin, const uint32_t mode)

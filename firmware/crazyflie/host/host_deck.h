@@ -14,4 +14,9 @@ extern fake_dw1000_t host_dw1000;
 /* locodeck.c's interrupt handler (not in its header). */
 void EXTI11_Callback(void);
 
+/* The EXTI line's edge detector: calls EXTI11_Callback when the chip's IRQ pin has risen since
+ * the last look. The shim looks after every SPI exchange (a transmission raises TXFRS); whoever
+ * injects a frame calls it after fake_dw1000_inject_rx. From tasks, outside critical sections. */
+void host_deck_poll_irq(void);
+
 #endif

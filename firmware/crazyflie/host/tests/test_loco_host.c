@@ -3,7 +3,7 @@
  * the TDoA3 tag, the TDoA engine and libdw1000 from the pinned firmware on FreeRTOS's POSIX
  * port, the fake DW1000 under the deck shim (host_deck.h). An injector task below the LPS
  * task's priority runs the driver's own init, then paces the frames of argv[1] by their times
- * and raises locodeck's EXTI callback, which wakes uwbTask.
+ * and raises locodeck's EXTI callback (the shim's edge detector), which wakes uwbTask.
  *
  * Input (argv[1]): one frame a line, "<t_ns> <rx_ticks> <hex>" (t_ns from the first frame on).
  * Output (stdout), in order:
@@ -128,11 +128,10 @@ static void injector(void *arg)
       current = (long)i;
       fake_dw1000_set_time(&host_dw1000, frames[i].rx_ticks);
       ok = fake_dw1000_inject_rx(&host_dw1000, frames[i].data, frames[i].len, frames[i].rx_ticks);
-      bool irq = fake_dw1000_irq(&host_dw1000);
       taskEXIT_CRITICAL();
-      if (ok && irq) {
-        EXTI11_Callback();
-      } else if (!ok) {
+      if (ok) {
+        host_deck_poll_irq();
+      } else {
         vTaskDelay(1);
       }
     }
