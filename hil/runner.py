@@ -34,12 +34,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from emulator.errors import FixtureError
+from emulator.fixture import fixture_path
+from emulator.neighbours import AgentEvent
 from emulator.scenario import Scenario, load_scenario
 from emulator.world import World, WorldStats
 from hil.budgets.evaluate import BudgetResult, evaluate, record_results
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, Budget, applicable, load_budget_dir
 from hil.budgets.table import failure_lines, format_table
-from hil.dut.base import Dut, DutLinkLostError, DutSetup, LogBlocks
+from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
 from hil.dut.registry import live_kind
 from hil.link import capacity
 from hil.link import frames as lf
@@ -84,6 +86,8 @@ class RunOptions:
     """Virtual seconds to run instead of the scenario's duration_s (no scenario event may lie beyond)."""
     live: RecordTap | None = None
     """Also hand the recording's records to this tap as they are written (``hil.live.LivePublisher.tap``)."""
+    sitl_binary: Path | None = None
+    """The cf-sitl to run on the ``sitl`` kind instead of the bench's own build (``--sitl-binary``)."""
 
 
 @dataclass
@@ -272,10 +276,7 @@ class _Loop:
         sc = self.scenario
         while self._events and self._events[0].t_s <= t_s + 1e-9:
             event = self._events.pop(0)
-            agent = sc.agent_name(event.agent)
-            drift = f" at {list(event.velocity)} m/s" if event.kind == "drift" else ""
-            what = f"{event.kind} {agent}{drift}"
-            self.rec.put(self.rec.recorder.event, _ns(event.t_s), "scenario", what)
+            self.rec.put(self.rec.recorder.event, _ns(event.t_s), "scenario", event_text(sc, event))
         if not self._missing_done and sc.dut.missing_from_s is not None and sc.dut.missing_agent is not None \
                 and t_s >= sc.dut.missing_from_s - 1e-9:
             self._missing_done = True
@@ -340,8 +341,20 @@ class _Loop:
                      note=note or f"link problems {h.problems}; DUT frames injected late {late}")
 
 
-def _provenance(scenario: Scenario, seed: int, dut: Dut) -> dict[str, str]:
-    info = dut.info
+def event_text(scenario: Scenario, event: AgentEvent) -> str:
+    """A scenario event as ``/events`` shows it: ``drift 0x20 at [0.1, 0.0, 0.0] m/s``, ``silent 0x21``."""
+    drift = f" at {list(event.velocity)} m/s" if event.kind == "drift" else ""
+    return f"{event.kind} {scenario.agent_name(event.agent)}{drift}"
+
+
+def scenario_text(name_or_path: str | Path) -> str:
+    """The text of the scenario file ``load_scenario(name_or_path)`` reads (a name resolves against
+    the project's fixtures, a path against the current directory), for the recording."""
+    return fixture_path("scenarios", name_or_path)[0].read_text(encoding="utf-8")
+
+
+def provenance(scenario: Scenario, seed: int, info: DutInfo) -> dict[str, str]:
+    """The recording's ``provenance`` of a run of ``scenario`` with ``seed`` on the DUT ``info``."""
     return {
         "scenario": scenario.name,
         "variant": scenario.variant or "base",
@@ -355,7 +368,8 @@ def _provenance(scenario: Scenario, seed: int, dut: Dut) -> dict[str, str]:
     }
 
 
-def _targets(scenario: Scenario) -> dict[str, list[float]]:
+def formation_targets(scenario: Scenario) -> dict[str, list[float]]:
+    """Each agent's target position (the recording's ``formation`` metadata)."""
     targets = scenario.formation.targets()
     return {scenario.agent_name(i): [float(v) for v in target] for i, target in enumerate(targets)}
 
@@ -389,14 +403,14 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
     failure: str | None = None
     results: list[BudgetResult] = []
     started = time.perf_counter()
-    setup = DutSetup(scenario.dut.radio_id, seed, options.record_dir / ".cflib-cache")
+    setup = DutSetup(scenario.dut.radio_id, seed, options.record_dir / ".cflib-cache", options.sitl_binary)
     with kind.open(options.dut, setup) as dut:
         clock = RunClock.start("virtual" if lockstep else "host")
-        with Recorder(path, _provenance(scenario, seed, dut), clock, overwrite=True,
+        with Recorder(path, provenance(scenario, seed, dut.info), clock, overwrite=True,
                       tap=options.live) as recorder:
             rec = _Recording(recorder)
-            recorder.formation(_targets(scenario))
-            recorder.scenario(Path(scenario.path).read_text(encoding="utf-8"))
+            recorder.formation(formation_targets(scenario))
+            recorder.scenario(scenario_text(name))
             periods = ", ".join(f"{block} {period}" for block, (period, _) in blocks.items())
             bench = {"window_s": repr(options.window_s), "truth_period_s": repr(TRUTH_PERIOD_S),
                      "log_periods_ms": periods, "link_budget": need.describe()}
@@ -440,5 +454,6 @@ def summary(result: RunResult) -> str:
     return "\n".join(lines)
 
 
-__all__ = ["LOG_BLOCKS", "SCENARIO_DIR", "WINDOW_S", "RunOptions", "RunResult", "judged_runs", "prepare",
-           "recording_name", "run_label", "run_scenario", "summary"]
+__all__ = ["LOG_BLOCKS", "SCENARIO_DIR", "TRUTH_PERIOD_S", "WINDOW_S", "RunOptions", "RunResult",
+           "event_text", "formation_targets", "judged_runs", "prepare", "provenance", "recording_name",
+           "run_label", "run_scenario", "scenario_text", "summary"]

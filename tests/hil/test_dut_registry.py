@@ -12,6 +12,8 @@ import pytest
 from hil import cli
 from hil.dut.base import FEATURES, DutError, LiveKind
 from hil.dut.registry import KINDS, NONE, REPLAY, SITL, live_kind, replay_path, resolve
+from hil.dut.world_only import NOTE
+from hil.recording import Recording
 
 
 @pytest.mark.parametrize(("spec", "name", "provenance", "features", "link"), [
@@ -60,7 +62,7 @@ def test_every_kind_has_a_unique_spec_and_known_features() -> None:
     assert SITL in KINDS
 
 
-def test_hil_run_with_dut_none_runs_the_world_alone_and_judges_nothing(
+def test_hil_run_with_dut_none_runs_the_world_alone_records_it_and_judges_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     records = tmp_path / "records"
@@ -68,8 +70,21 @@ def test_hil_run_with_dut_none_runs_the_world_alone_and_judges_nothing(
                      "--record-dir", str(records)]) == 0
     out = capsys.readouterr().out
     assert out.startswith("DUT: none. The emulated world (anchors, neighbours, channel) runs alone")
-    assert "rates_p2p_vs_hybrid/n1_hybrid: 10 s of virtual time" in out
-    assert not records.exists()
+    path = records / "rates_p2p_vs_hybrid_n1_hybrid.mcap"
+    assert "rates_p2p_vs_hybrid/n1_hybrid: 10 s of virtual time" in out and f"recorded to {path}" in out
+    recording = Recording.open(path)
+    assert recording.provenance["dut"] == NONE.provenance == "none"
+    assert (recording.provenance["scenario"], recording.provenance["variant"]) == ("rates_p2p_vs_hybrid",
+                                                                                    "n1_hybrid")
+    t, xyz = recording.truth("0x33")  # the DUT's receiver, at its start, at 100 Hz for the whole run
+    assert len(t) == 1001 and t[-1] == pytest.approx(10.0)
+    assert {tuple(p) for p in xyz.tolist()} == {(0.0, 0.0, 1.5)}
+    frames = list(recording.injected())
+    received = int(out.split("TDoA3 ")[1].split(",")[0])
+    assert len(frames) == received > 0 and {f.receiver for f in frames} == {"0x33"}
+    assert [e.message for e in recording.events() if e.name == "bench"] == [NOTE]
+    assert recording.budgets() == []
+    assert recording.attachment("scenario.toml").decode().startswith("# SPDX-License-Identifier")
 
 
 def test_hil_replay_judges_a_recording_through_the_replay_dut(capsys: pytest.CaptureFixture[str]) -> None:
