@@ -4,7 +4,8 @@
 Options: ``--dut`` (``sitl`` by default, any kind of :mod:`hil.dut.registry`: a cflib URI,
 ``replay:<file.mcap>``, ``none``), ``--record-dir`` (``out/recordings``), ``--seed`` (override
 every scenario's seed), ``--hil-report`` (each live run's report beside its recording),
-``--scenario`` (only that scenario's runs in the scenario tests, ``make hil TEST=<name>``).
+``--scenario`` (only that scenario's runs in the scenario tests, ``make hil TEST=<name>``),
+``--sitl-binary`` (with ``--dut sitl``: run this cf-sitl build instead of the bench's own).
 
 Markers say what a test needs: ``sitl`` (a cf-sitl process the bench owns), ``hardware`` (a real
 Crazyflie), ``replay`` (judges recordings: always possible). A test whose needs the chosen DUT
@@ -32,6 +33,7 @@ from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import DutError, DutKind
 from hil.dut.registry import REPLAY, replay_path, resolve
 from hil.dut.replay import ReplayDut
+from hil.dut.sitl import check_binary
 from hil.runner import RunOptions, RunResult, judged_runs, run_scenario
 
 REPO = Path(__file__).resolve().parents[1]
@@ -52,6 +54,7 @@ def pytest_addoption(parser: pytest.Parser) -> None:
                     help="write each live run's report (PNG plots, RMSE tables) next to its recording")
     group.addoption("--scenario", help="run only this scenario's runs in the scenario tests "
                                        "(a name of fixtures/scenarios/*.toml that budgets judge)")
+    group.addoption("--sitl-binary", help="with --dut sitl: run this cf-sitl build instead of the bench's")
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -61,10 +64,22 @@ def pytest_configure(config: pytest.Config) -> None:
         replay_path(config.getoption("--dut"))
     except DutError as error:
         raise pytest.UsageError(str(error)) from None
+    _sitl_binary(config)
     scenario = config.getoption("--scenario")
     if scenario is not None and scenario not in judged_runs():
         raise pytest.UsageError(f"--scenario {scenario}: no budget judges a scenario of that name; the "
                                 "scenarios (make hil TEST=<name>) are: " + " ".join(judged_runs()))
+
+
+def _sitl_binary(config: pytest.Config) -> Path | None:
+    """``--sitl-binary``, checked (an executable file, with ``--dut sitl``); UsageError otherwise."""
+    given = config.getoption("--sitl-binary")
+    if given is None:
+        return None
+    try:
+        return check_binary(Path(given), resolve(config.getoption("--dut")).name)
+    except DutError as error:
+        raise pytest.UsageError(str(error)) from None
 
 
 def scenario_runs(config: pytest.Config) -> list[tuple[str, str | None]]:
@@ -139,13 +154,16 @@ class Bench:
     properties: list[tuple[str, object]]
     """The test's ``user_properties`` (in JUnit with junit_family = legacy / xunit1)."""
     judged: list[tuple[str, list[BudgetResult]]]
+    sitl_binary: Path | None = None
+    """``--sitl-binary``: the cf-sitl build the ``sitl`` kind runs (None: the bench's own)."""
 
     def run(self, scenario: str, variant: str | None) -> RunResult:
         """Run a scenario variant live (skips if the DUT runs no firmware); fails on a lost link."""
         if "live" not in self.kind.features:
             pytest.skip(f"--dut {self.spec} runs no firmware: a live scenario needs sitl or a cflib URI")
         result = run_scenario(scenario, variant, RunOptions(dut=self.spec, record_dir=self.record_dir,
-                                                            seed=self.seed, report=self.report))
+                                                            seed=self.seed, report=self.report,
+                                                            sitl_binary=self.sitl_binary))
         self.properties += [("recording", str(result.path)),
                             ("real_time_factor", f"{result.real_time_factor:.2f}"),
                             ("recorder_host_s", f"{result.recorder_s:.3f}")]
@@ -188,4 +206,4 @@ def hil_bench(pytestconfig: pytest.Config, request: pytest.FixtureRequest) -> Be
     spec = pytestconfig.getoption("--dut")
     return Bench(spec, resolve(spec), Path(pytestconfig.getoption("--record-dir")),
                  pytestconfig.getoption("--seed"), pytestconfig.getoption("--hil-report"),
-                 request.node.user_properties, judged)
+                 request.node.user_properties, judged, _sitl_binary(pytestconfig))

@@ -49,11 +49,13 @@ class DutInfo:
 @dataclass(frozen=True)
 class DutSetup:
     """What a live DUT is opened with: the radio id of the scenario's DUT agent (cf-sitl takes it
-    on its command line), the run's seed, and cflib's TOC cache directory."""
+    on its command line), the run's seed, cflib's TOC cache directory, and the cf-sitl binary the
+    ``sitl`` kind runs (None: the bench's own build, made if needed; ``--sitl-binary``)."""
 
     radio_id: int
     seed: int
     cache_dir: Path
+    sitl_binary: Path | None = None
 
 
 class Session(Protocol):

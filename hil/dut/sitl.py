@@ -5,11 +5,16 @@ cflib (``udp://``, through :class:`~hil.dut.cflib_dut.CflibDut` like any Crazyfl
 
 cf-sitl prints ``cf-sitl ready udp://127.0.0.1:<port> radio-id 0x<id>`` once its socket is bound;
 the bench waits for that line (select on its stdout, bounded) instead of sleeping.
+
+A user's own cf-sitl build (``--sitl-binary``, :attr:`~hil.dut.base.DutSetup.sitl_binary`) is run
+instead of the bench's: it must be an executable file, and it must answer like cf-sitl (that
+readiness line, with the radio id asked for), or the run stops with a DutError saying which.
 """
 
 from __future__ import annotations
 
 import hashlib
+import os
 import re
 import selectors
 import subprocess
@@ -24,6 +29,7 @@ REPO = Path(__file__).resolve().parents[2]
 BINARY = Path("build/fw/sitl/cf-sitl")
 """Repo-relative path of the binary (the make target of the same name builds it)."""
 READY = re.compile(r"^cf-sitl ready (udp://127\.0\.0\.1:\d+) radio-id 0x([0-9a-f]{2})$")
+READY_FORM = "cf-sitl ready udp://127.0.0.1:<port> radio-id 0x<id>"
 READY_TIMEOUT_S = 20.0
 STOP_TIMEOUT_S = 5.0
 
@@ -40,6 +46,18 @@ def build_sitl() -> Path:
     return REPO / BINARY
 
 
+def check_binary(binary: Path, dut: str) -> Path:
+    """A user's cf-sitl (``--sitl-binary``) for a run on ``--dut dut``: its absolute path if it is an
+    executable file and the DUT is the cf-sitl the bench starts (``dut`` is ``sitl``), else DutError."""
+    if dut != "sitl":
+        raise DutError(f"--sitl-binary is the cf-sitl the bench starts: it needs --dut sitl, not {dut!r}")
+    if not binary.is_file():
+        raise DutError(f"--sitl-binary {binary}: no such file (a cf-sitl build, e.g. build/fw/sitl/cf-sitl)")
+    if not os.access(binary, os.X_OK):
+        raise DutError(f"--sitl-binary {binary}: not executable")
+    return binary.resolve()
+
+
 def build_id(binary: Path) -> str:
     """``cf-sitl sha256:<first 16 hex digits of the binary's SHA-256>``."""
     return f"cf-sitl sha256:{hashlib.sha256(binary.read_bytes()).hexdigest()[:16]}"
@@ -48,10 +66,13 @@ def build_id(binary: Path) -> str:
 class SitlDut(CflibDut):
     """cf-sitl as the DUT, with the radio id of the scenario's DUT agent."""
 
-    def __init__(self, kind: LiveKind, radio_id: int, seed: int, cache_dir: Path) -> None:
+    def __init__(self, kind: LiveKind, radio_id: int, seed: int, cache_dir: Path,
+                 binary: Path | None = None) -> None:
         super().__init__(kind, "udp://127.0.0.1:0", cache_dir)
         self.radio_id = radio_id
         self.seed = seed
+        self.binary = binary
+        """A user's cf-sitl (``--sitl-binary``); None runs the bench's own build."""
         self.process: subprocess.Popen[str] | None = None
         self._stderr: IO[str] | None = None
         self._firmware = ""
@@ -59,29 +80,32 @@ class SitlDut(CflibDut):
     @classmethod
     def open(cls, kind: LiveKind, spec: str, setup: DutSetup) -> SitlDut:
         """The factory of the ``sitl`` kind."""
-        return cls(kind, setup.radio_id, setup.seed, setup.cache_dir)
+        return cls(kind, setup.radio_id, setup.seed, setup.cache_dir, setup.sitl_binary)
 
     def start(self) -> None:
-        binary = build_sitl()
+        binary = build_sitl() if self.binary is None else check_binary(self.binary, self.kind.name)
         self._firmware = build_id(binary)
         self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 (lives as long as the process)
         self.process = subprocess.Popen(
             [str(binary), "--port", "0", "--radio-id", f"0x{self.radio_id:02x}", "--seed", str(self.seed),
              "--lockstep", "--exit-on-stdin-eof"],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
+        who = f"--sitl-binary {self.binary} does not answer like cf-sitl:" if self.binary else "cf-sitl:"
         stdout = self.process.stdout
         if stdout is None:
             raise DutError("cf-sitl: no stdout pipe")
         with selectors.DefaultSelector() as selector:
             selector.register(stdout, selectors.EVENT_READ)
             if not selector.select(READY_TIMEOUT_S):
-                raise DutError(f"cf-sitl printed no readiness line within {READY_TIMEOUT_S:g} s")
+                raise DutError(f"{who} printed no readiness line ({READY_FORM}) within {READY_TIMEOUT_S:g} s")
         line = stdout.readline().strip()
         match = READY.match(line)
         if match is None:
-            raise DutError(f"cf-sitl: unexpected output {line!r}; {self._stderr_text()}")
+            code = self.process.poll()
+            ended = f", then exited with code {code}" if code is not None else ""
+            raise DutError(f"{who} printed {line!r} instead of {READY_FORM!r}{ended}{self._stderr_text()}")
         if int(match.group(2), 16) != self.radio_id:
-            raise DutError(f"cf-sitl: asked for radio id 0x{self.radio_id:02x}, got 0x{match.group(2)}")
+            raise DutError(f"{who} asked for radio id 0x{self.radio_id:02x}, got 0x{match.group(2)}")
         self.uri = match.group(1)
 
     def alive(self) -> str | None:
@@ -125,4 +149,4 @@ class SitlDut(CflibDut):
         return f" (stderr: {text[-500:]})" if text else ""
 
 
-__all__ = ["BINARY", "SitlDut", "build_id", "build_sitl"]
+__all__ = ["BINARY", "READY_FORM", "REPO", "SitlDut", "build_id", "build_sitl", "check_binary"]
