@@ -15,10 +15,11 @@
 #   CF_FIRMWARE_DIR     the firmware tree (absolute path)
 #   CF_FIRMWARE_STAMP   prerequisite: the verified clone (empty with CRAZYFLIE_BASE)
 #   CF_FIRMWARE_CHECK   order-only prerequisite: the check of CRAZYFLIE_BASE (empty without it)
-#   CF_FIRMWARE_COMMIT  the pinned upstream commit; CF_FIRMWARE_REF its short form, the ref that
-#                       is checked out (the vendored bundle tags its snapshot commit with it)
-CF_FIRMWARE_COMMIT := 2a18fc299d7b48cf094d26c38a79f33dec64b5d7
-CF_FIRMWARE_REF    := 2a18fc29
+#   CF_FIRMWARE_COMMIT  the pinned upstream commit (the last word of hil/crazyflie_firmware.commit,
+#                       which `hil --version` reads too); CF_FIRMWARE_REF its short form, the ref
+#                       that is checked out (the vendored bundle tags its snapshot commit with it)
+CF_FIRMWARE_COMMIT := $(lastword $(file < hil/crazyflie_firmware.commit))
+CF_FIRMWARE_REF    := $(shell printf %.8s '$(CF_FIRMWARE_COMMIT)')
 $(if $(filter $(CF_FIRMWARE_REF)%,$(CF_FIRMWARE_COMMIT)),,$(error CF_FIRMWARE_REF $(CF_FIRMWARE_REF) is not a prefix of CF_FIRMWARE_COMMIT $(CF_FIRMWARE_COMMIT)))
 
 CRAZYFLIE_FIRMWARE_URL ?= https://github.com/bitcraze/crazyflie-firmware.git

@@ -1,22 +1,28 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The ``hil`` command: run, record, profile, replay, report, budgets, recover."""
+"""The ``hil`` command: run, record, profile, replay, report, budgets, recover, list."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib.metadata
+import importlib.resources
 import math
+import re
 import sys
+import textwrap
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from emulator.errors import FixtureError
 from emulator.scenario import load_scenario
-from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budget_dir
+from hil.budgets.spec import DEFAULT_BUDGET_DIR, applicable, load_budget_dir
 from hil.budgets.table import format_table
 from hil.dut.base import DutError
-from hil.dut.registry import NONE, SITL, resolve
+from hil.dut.registry import KINDS, NONE, SITL, resolve
 from hil.dut.replay import ReplayDut
+from hil.dut.sitl import BINARY, REPO, build_id, check_binary
 from hil.dut.world_only import run_world_only
 from hil.link.capacity import LinkCapacityError
 from hil.link.formation_table import TableError
@@ -26,7 +32,7 @@ from hil.recording import RecordingError, install_sigterm_handler
 from hil.recording.recover import recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
-from hil.runner import RunOptions, judged_runs, prepare, run_scenario, summary
+from hil.runner import SCENARIO_DIR, RunOptions, judged_runs, prepare, run_scenario, summary
 
 PROGRESS_PERIOD_S = 5.0
 """Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
@@ -52,13 +58,21 @@ def _variants(scenario: str, variant: str | None) -> list[str | None]:
     return [variant] if variant else [*base.variants] or [None]
 
 
+def _sitl_binary(args: argparse.Namespace) -> Path | None:
+    """``--sitl-binary``, checked (an executable file, ``--dut sitl``) before anything starts."""
+    return None if args.sitl_binary is None else check_binary(Path(args.sitl_binary), resolve(args.dut).name)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     variants = _variants(args.scenario, args.variant)
+    sitl_binary = _sitl_binary(args)
     if resolve(args.dut) is NONE:
         print("DUT: none. The emulated world (anchors, neighbours, channel) runs alone; no budget is "
               "evaluated.")
         for variant in variants:
-            print(run_world_only(load_scenario(args.scenario, variant), args.seed, progress))
+            run = run_world_only(args.scenario, load_scenario(args.scenario, variant), args.seed,
+                                 Path(args.record_dir), progress)
+            print(run.summary)
         return 0
     budget_dir = Path(args.budget_dir)
     for variant in variants:  # every input is checked before the first run starts
@@ -67,7 +81,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     install_sigterm_handler()
     options = RunOptions(dut=args.dut, record_dir=Path(args.record_dir), seed=args.seed,
                          budget_dir=budget_dir, report=not args.no_report, progress=progress,
-                         live=None if live is None else live.tap)
+                         live=None if live is None else live.tap, sitl_binary=sitl_binary)
     worst = 0
     with live or contextlib.nullcontext():
         for variant in variants:
@@ -172,9 +186,69 @@ def _cmd_recover(args: argparse.Namespace) -> int:
     return 0
 
 
+LIST_WIDTH = 110
+"""Lines of ``hil list`` wrap at this width."""
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    budgets = load_budget_dir(args.budget_dir)
+    lines = [f"Scenarios ({SCENARIO_DIR.parent.name}/{SCENARIO_DIR.name}/*.toml; hil run <name> "
+             "[--variant <variant>]), each run with the budgets that judge it:"]
+    for path in sorted(SCENARIO_DIR.glob("*.toml")):
+        base = load_scenario(path.stem)
+        lines.append(f"  {base.name}: {base.description}")
+        judged: dict[tuple[str, ...], list[str]] = {}  # variants grouped by the budgets that judge them
+        for variant in base.variants or ("base",):
+            names = tuple(b.name for b in applicable(budgets, base.name, variant))
+            judged.setdefault(names, []).append(variant)
+        for names, variants in judged.items():
+            runs = f"variants {', '.join(variants)}" if base.variants else "no variants"
+            judges = ", ".join(names) if names else "none (no budget judges these runs)"
+            lines += textwrap.wrap(runs, LIST_WIDTH, initial_indent="    ", subsequent_indent="      ")
+            lines += textwrap.wrap(f"budgets: {judges}", LIST_WIDTH, initial_indent="      ",
+                                   subsequent_indent="        ")
+    lines.append("DUT kinds (hil run --dut <spec>):")
+    lines += [f"  {kind.summary}" for kind in KINDS]
+    print("\n".join(lines))
+    return 0
+
+
+PIN_FILE = "crazyflie_firmware.commit"
+"""The pinned crazyflie-firmware commit, beside this module (firmware/crazyflie_firmware.mk reads it too)."""
+
+
+def pinned_crazyflie_firmware() -> str:
+    """The crazyflie-firmware commit the bench is pinned to (hil/crazyflie_firmware.commit)."""
+    text = importlib.resources.files("hil").joinpath(PIN_FILE).read_text(encoding="utf-8")
+    lines = [line.strip() for line in text.splitlines() if line.strip() and not line.startswith("#")]
+    if len(lines) != 1 or re.fullmatch(r"[0-9a-f]{40}", lines[0]) is None:
+        raise FixtureError(f"hil/{PIN_FILE}", "file", "must hold one 40-digit commit besides its comments")
+    return lines[0]
+
+
+def versions() -> str:
+    """What ``hil --version`` prints: the bench, its cf-sitl build and the pinned crazyflie-firmware."""
+    binary = REPO / BINARY
+    sitl = f"{build_id(binary)} ({BINARY})" if binary.is_file() else f"not built (make {BINARY})"
+    return "\n".join((f"hil (cf-uwb-hil) {importlib.metadata.version('cf-uwb-hil')}",
+                      f"firmware: {sitl}",
+                      f"crazyflie-firmware: {pinned_crazyflie_firmware()} (pinned)"))
+
+
+class _Version(argparse.Action):
+    """``--version``: computed when asked for (it reads the cf-sitl binary), then exit."""
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace, values: Any,
+                 option_string: str | None = None) -> None:
+        print(versions())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``hil``."""
     parser = argparse.ArgumentParser(prog="hil", description=__doc__)
+    parser.add_argument("--version", action=_Version, nargs=0,
+                        help="show the bench's version, its cf-sitl build and the pinned crazyflie-firmware")
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a scenario (every variant unless --variant is given)")
@@ -191,6 +265,7 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"address the live view listens on (default {DEFAULT_HOST}: this machine only)")
     run.add_argument("--live-port", type=int, default=DEFAULT_PORT,
                      help=f"port of the live view (default {DEFAULT_PORT}, Foxglove's)")
+    run.add_argument("--sitl-binary", help="with --dut sitl: run this cf-sitl build instead of the bench's")
     run.set_defaults(func=_cmd_run)
 
     record = sub.add_parser("record", help="run the scenarios on a DUT (default SITL), trim the recordings")
@@ -232,6 +307,10 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--out", help="output path (default: <name>.recovered.mcap)")
     rec.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     rec.set_defaults(func=_cmd_recover)
+
+    listing = sub.add_parser("list", help="the scenarios (descriptions, variants, budgets) and the DUT kinds")
+    listing.add_argument("--budget-dir", default=str(DEFAULT_BUDGET_DIR), help="budget TOML directory")
+    listing.set_defaults(func=_cmd_list)
     return parser
 
 
