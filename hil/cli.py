@@ -69,10 +69,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if resolve(args.dut) is NONE:
         print("DUT: none. The emulated world (anchors, neighbours, channel) runs alone; no budget is "
               "evaluated.")
-        for variant in variants:
-            run = run_world_only(args.scenario, load_scenario(args.scenario, variant), args.seed,
-                                 Path(args.record_dir), progress)
-            print(run.summary)
+        live = _live_view(args)
+        with live or contextlib.nullcontext():
+            for variant in variants:
+                run = run_world_only(args.scenario, load_scenario(args.scenario, variant), args.seed,
+                                     Path(args.record_dir), progress, None if live is None else live.tap)
+                print(run.summary)
+        if live is not None:
+            print(f"live view: {live.stats.describe()}")
         return 0
     budget_dir = Path(args.budget_dir)
     for variant in variants:  # every input is checked before the first run starts

@@ -26,6 +26,7 @@ from emulator.world import World
 from hil.dut.base import DutInfo
 from hil.dut.registry import NONE
 from hil.recording import Recorder, RunClock
+from hil.recording.writer import RecordTap
 from hil.runner import (
     TRUTH_PERIOD_S,
     event_text,
@@ -54,9 +55,10 @@ def _ns(t_s: float) -> int:
 
 
 def run_world_only(source: str | Path, scenario: Scenario, seed: int | None, record_dir: Path,
-                   progress: Callable[[float, float], None]) -> WorldOnlyRun:
+                   progress: Callable[[float, float], None], live: RecordTap | None = None) -> WorldOnlyRun:
     """Run the world for the scenario's duration and record it into ``record_dir``; ``source`` is
-    the name or path ``scenario`` was loaded from (its file goes into the recording)."""
+    the name or path ``scenario`` was loaded from (its file goes into the recording); ``live``
+    also gets the records (``hil run --live``)."""
     world = World(scenario, seed=seed)
     run_seed = scenario.seed if seed is None else seed
     record_dir.mkdir(parents=True, exist_ok=True)
@@ -66,7 +68,7 @@ def run_world_only(source: str | Path, scenario: Scenario, seed: int | None, rec
     started = time.perf_counter()
     steps = max(1, round(scenario.duration_s / WINDOW_S))
     with Recorder(path, provenance(scenario, run_seed, info), RunClock.start("virtual"),
-                  overwrite=True) as recorder:
+                  overwrite=True, tap=live) as recorder:
         recorder.formation(formation_targets(scenario))
         recorder.scenario(scenario_text(source))
         recorder.metadata("bench", {"window_s": repr(WINDOW_S), "truth_period_s": repr(TRUTH_PERIOD_S)})

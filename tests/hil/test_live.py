@@ -30,8 +30,10 @@ from websockets.typing import Subprotocol
 from emulator.scenario import load_scenario
 from hil import cli
 from hil.dut.base import Dut
+from hil.dut.world_only import run_world_only
 from hil.live import DEFAULT_HOST, DEFAULT_PORT, LivePublisher, is_loopback
 from hil.live.publisher import MIN_GAP_NS
+from hil.recording import Recording
 from hil.recording import schema as s
 from hil.recording import writer_process as wp
 from hil.runner import RunOptions, RunResult, run_scenario
@@ -245,3 +247,15 @@ def test_fast_topics_are_thinned_to_50_hz_of_bench_time_and_each_run_starts_afre
     stats = live.stats
     assert stats.unwatched == 2 * 50  # every other one kept (nobody subscribed: not serialized)
     assert stats.thinned == 2 * 50 and stats.dropped == stats.published == 0
+
+
+def test_a_world_only_run_feeds_the_live_view_the_records_it_writes(tmp_path: Path) -> None:
+    """``hil run --dut none --live``: the world alone is recorded, and the same records reach the tap."""
+    batches: list[tuple[Any, ...]] = []
+    scenario = load_scenario("rates_p2p_vs_hybrid", "n1_hybrid")
+    run_world_only("rates_p2p_vs_hybrid", scenario, None, tmp_path, lambda t, total: None, batches.extend)
+    topics = [record[1] for record in batches if record[0] == wp.MESSAGE]
+    truth_topic = f"{s.TRUTH_PREFIX}0x33"
+    recording = Recording.open(tmp_path / "rates_p2p_vs_hybrid_n1_hybrid.mcap")
+    assert topics.count(truth_topic) == len(recording.truth("0x33")[0]) > 0
+    assert topics.count(s.INJECTED) == len(list(recording.injected())) > 0
