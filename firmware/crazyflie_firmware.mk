@@ -10,6 +10,7 @@
 #                                 build/crazyflie-firmware, once
 #   make cffirmware               Bitcraze's Python bindings (`make bindings_python` in that tree,
 #                                 Debian swig), importable as `cffirmware` from the project's venv
+#                                 (what they expose: docs/crazyflie.md §7.1)
 #
 # For other parts:
 #   CF_FIRMWARE_DIR     the firmware tree (absolute path)

@@ -7,20 +7,24 @@
 #                      build/crazyflie/fork/cf2.*: the app as a fork would use it (CRAZYFLIE_BASE is
 #                      the fork; the unmodified pinned tree stands in for one): only the fake DW1000,
 #                      the link and setpoint capture
-#   make cf-app-size   both ELFs against fixtures/budgets/crazyflie/size.toml (flash, static RAM, CCM)
-#   make cf-flash DUT=radio://…   flashes the core build with cflib's bootloader (hil/crazyflie/flash.py)
+#   make cf-app-size   both ELFs against fixtures/budgets/crazyflie/size.toml (flash, static RAM,
+#                      CCM; the stock image leaves 552 B of CCM and about 36 KB of RAM,
+#                      docs/crazyflie.md §1.1)
+#   make cf-flash DUT=radio://…   flashes the core build with cflib's bootloader
+#                      (hil/crazyflie/flash.py, docs/crazyflie.md §1.6)
 #
 # Each way builds in a shadow of firmware/crazyflie/app under build/crazyflie/<way>/app: oot.mk
-# builds next to its Makefile (OOT ?= $(PWD), so make runs from that folder), and the shadow's
-# src/link, src/dw1000 and (core) src/core are symlinks to the project's sources with a generated
-# Kbuild. Bitcraze's make is a foreign build, run without this make's MAKEFLAGS. The app's own files
-# (and the project's sources it builds) get CF_APP_WARN through their directories' ccflags-y;
-# Bitcraze's files keep their flags. The linker's --wrap list goes in LDFLAGS (the firmware has no
-# hook for extra linker flags), which also reaches every partial link
-# (ld -r) of the Kbuild tree; the app's Kbuilds drop it from theirs (app/Kbuild says why). The
-# wraps: the fake DW1000 under the Loco driver
-# (spiExchange, digitalRead, digitalWrite), setpoint capture (commanderSetSetpoint) and the motors
-# kept off (motorsSetRatio, motorsBeep, motorsTest, motorsStop; app/src/motors_off.c).
+# builds next to its Makefile (OOT ?= $(PWD), so make runs from that folder; docs/crazyflie.md
+# §1.3), and the shadow's src/link, src/dw1000 and (core) src/core are symlinks to the project's
+# sources with a generated Kbuild. Bitcraze's make is a foreign build, run without this make's
+# MAKEFLAGS. The app's own files (and the project's sources it builds) get CF_APP_WARN through their
+# directories' ccflags-y; Bitcraze's files keep their flags. The linker's --wrap list goes in
+# LDFLAGS (the firmware has no hook for extra linker flags, docs/crazyflie.md §1.3), which also
+# reaches every partial link (ld -r) of the Kbuild tree; the app's Kbuilds drop it from theirs
+# (app/Kbuild says why, docs/crazyflie.md §1.4). The wraps: the fake DW1000 under the Loco driver
+# (spiExchange, digitalRead, digitalWrite; docs/crazyflie.md §4.1), setpoint capture
+# (commanderSetSetpoint) and the motors kept off (motorsSetRatio, motorsBeep, motorsTest,
+# motorsStop; app/src/motors_off.c).
 # The core way uses the firmware's own CMSIS-DSP (it already builds arm_mat_*), not firmware/cmsis.mk.
 
 CF_APP_SRC        := firmware/crazyflie/app
@@ -57,7 +61,9 @@ cf-app: $(CF_APP_BINS)
 	  "($$(stat -c %s $(CF_APP_OUT)/$$w/cf2.bin) B; log $(CF_APP_OUT)/$$w/build.log)"; done
 
 # Always run: Bitcraze's make decides what is out of date (the first build of a way takes about a
-# minute on 2 cores, a rebuild of an app change a few seconds).
+# minute on 2 cores, docs/crazyflie.md §1.1; a rebuild of an app change a few seconds). The tree
+# must be a git checkout: the firmware's version step runs git rev-parse HEAD (docs/crazyflie.md
+# §1.2).
 .SECONDEXPANSION:
 $(CF_APP_BINS): $(CF_APP_OUT)/%/cf2.bin: cf-app-force $$(CF_FIRMWARE_STAMP) | $$(CF_FIRMWARE_CHECK) $(APT_STAMP)
 	@test -f $(CF_APP_DW1000_DIR)/fake_dw1000.c || { echo "cf-app: $(CF_APP_DW1000_DIR)/fake_dw1000.c" \

@@ -51,6 +51,7 @@ _Static_assert(O_TOTAL == FAKE_DW1000_REGS_LEN, "FAKE_DW1000_REGS_LEN must match
 enum { FAKE_REGS(X_INDEX) R_COUNT, R_NONE = 0xFF };
 #undef X_INDEX
 _Static_assert(R_COUNT < R_NONE, "register indices fit in a byte");
+/* About 1.5 KB of register state is enough (docs/crazyflie.md §4.4). */
 _Static_assert(sizeof(fake_dw1000_t) <= 1536, "the state stays within 1.5 KB");
 
 typedef struct {
@@ -421,7 +422,8 @@ bool fake_dw1000_inject_rx(fake_dw1000_t *d, const uint8_t *frame, size_t len, u
   memset(&d->regs[O_RX_TIME], 0, O_RX_TIME_LAST - O_RX_TIME + 1);
   put_le(&d->regs[O_RX_TIME], stamp, 5);     /* RX_STAMP */
   put_le(&d->regs[O_RX_TIME + 9], stamp, 5); /* RX_RAWST */
-  memset(&d->regs[O_RX_FQUAL], 0, O_RX_FQUAL_LAST - O_RX_FQUAL + 1); /* CIR_PWR = 0 */
+  /* CIR_PWR = 0: the injected stamp reaches the TDoA engine bit-exact (docs/crazyflie.md §4.2). */
+  memset(&d->regs[O_RX_FQUAL], 0, O_RX_FQUAL_LAST - O_RX_FQUAL + 1);
   d->rx_on = false;
   d->stats.rx_frames++;
   set_status(d, ST_RX_GOOD);

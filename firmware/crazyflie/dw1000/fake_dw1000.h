@@ -12,7 +12,7 @@
  * bits of the sub-address; byte 2: its bits 14-7. Data bytes then read or write the register
  * from the sub-address on, one byte each. A transaction may span several fake_dw1000_spi calls.
  *
- * Modelled (what libdw1000 and the Loco algorithms use):
+ * Modelled (what libdw1000 and the Loco algorithms use; docs/crazyflie.md §4.2 and §4.3):
  *   DEV_ID     0xDECA0130, read-only
  *   SYS_STATUS write 1 to clear; a reception sets RXPRD, SFDD, LDEDONE, PHD, RXDFR, RXFCG; a
  *              transmission sets TXFRB, TXPRS, TXPHS, TXFRS; bit 0 (IRQS) reads the IRQ state
@@ -24,6 +24,7 @@
  *   RX_TIME    RX_STAMP and RX_RAWST = the injected 40-bit stamp
  *   RX_FQUAL   all 0: CIR_PWR = 0, so dwCorrectTimestamp returns without a range-bias
  *              correction and the injected stamp reaches the TDoA engine bit-exact
+ *              (docs/crazyflie.md §4.2)
  *   TX_TIME    TX_STAMP = (DX_TIME with its low 9 bits cleared, or SYS_TIME for an immediate
  *              transmission) + TX_ANTD, modulo 2^40 (locodeck sets TX_ANTD to 0)
  *   SYS_TIME   the time of the last fake_dw1000_set_time, low 9 bits 0 as on the chip
@@ -46,7 +47,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define FAKE_DW1000_DEV_ID 0xDECA0130u
+#define FAKE_DW1000_DEV_ID 0xDECA0130u /* dwConfigure checks it (docs/crazyflie.md §4.2) */
 /* Largest frame without its FCS: a standard 802.15.4 PHY frame is at most 127 bytes. */
 #define FAKE_DW1000_FRAME_MAX 125u
 #define FAKE_DW1000_BUFFER_LEN 127u

@@ -1,22 +1,24 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 # firmware/crazyflie/host: Bitcraze's Loco receive path built for the host, the seed of a host
-# DUT kind (the verified throwaway build of the port notes, made a test). From the pinned firmware tree, unmodified: locodeck.c and
-# the three algorithms it lists (lpsTdoa3Tag.c, lpsTdoa2Tag.c, lpsTwrTag.c), the TDoA engine,
-# libdw1000, the three CMSIS statistics functions lpsTwrTag.c calls, and the FreeRTOS kernel with
-# its POSIX port; from here: the fake DW1000 (firmware/crazyflie/dw1000) under a deck shim
-# (host_deck.c), two shim headers (shim/: the STM32 types locodeck.c names, a host
-# FreeRTOSConfig.h), the test harness (tests/test_loco_host.c) and its checker
-# (loco_host_check.py, against emulator/tdoa_engine.py).
+# DUT kind (the verified throwaway build of docs/crazyflie.md §9, made a test). From the pinned
+# firmware tree, unmodified: locodeck.c and the three algorithms it lists (lpsTdoa3Tag.c,
+# lpsTdoa2Tag.c, lpsTwrTag.c), the TDoA engine, libdw1000, the three CMSIS statistics functions
+# lpsTwrTag.c calls, and the FreeRTOS kernel with its POSIX port; from here: the fake DW1000
+# (firmware/crazyflie/dw1000) under a deck shim (host_deck.c), two shim headers (shim/: the STM32
+# types locodeck.c names, a host FreeRTOSConfig.h), the test harness (tests/test_loco_host.c) and
+# its checker (loco_host_check.py, against emulator/tdoa_engine.py).
 #
 #   build/fw/crazyflie/host/plain/test_loco_host, san/…   the harness (input: frames; output:
 #                                            records), plain and under ASan+UBSan (all of it)
 #   crazyflie-host-test                      both on lps_static, 3 s of 0x26's frames, paced in
 #                                            real time by FreeRTOS's POSIX tick: about 10 s
+#                                            (docs/crazyflie.md §9.4)
 #
 # The tree's autoconf.h is `make cf2_defconfig silentoldconfig`'s, generated in a shadow of the tree (links to
 # its entries, its own build/), so nothing is written into the tree. TDoA3 is forced
 # (CONFIG_DECK_LOCO_ALGORITHM_TDOA3, a Kconfig choice of the tree) so every packet goes to the
-# TDoA3 tag from the start; the automatic mode would spend its first second trying TDoA2.
+# TDoA3 tag from the start; the automatic mode would spend its first second trying TDoA2
+# (docs/lps_tdoa3.md §7, docs/crazyflie.md §9.3).
 # Bitcraze's and FreeRTOS's files build with -w: on the host they warn about host-port artefacts
 # only (config.h's run-time-stats macros redefined by the POSIX port, its 64-bit portMAX_DELAY
 # cast to uint32_t, unused variables in port.c, a pointer cast in cf_math.h). This project's
@@ -53,7 +55,8 @@ FW_CFH_TREE_INC = $(FW_CFH_TREE)/build/include/generated \
   $(FW_CFH_RTOS)/include $(FW_CFH_POSIX) $(FW_CFH_POSIX)/utils $(FW_DW_LIBDW_DIR)/inc \
   $(FW_CFH_CMSIS)/DSP/Include $(FW_CFH_CMSIS)/Core/Include
 # -D__TRACE_H__: the tree's trace.h (found next to config.h before any shim) writes ARM debug
-# registers. ARM_MATH_CM4 and __FPU_PRESENT as the tree's Makefile sets them; __fp16 is ARM's.
+# registers (docs/crazyflie.md §9.2). ARM_MATH_CM4 and __FPU_PRESENT as the tree's Makefile sets
+# them; __fp16 is ARM's.
 FW_CFH_DEFS := -D__TRACE_H__ -D__fp16=_Float16 -DCONFIG_DECK_LOCO_ALGORITHM_TDOA3 -DARM_MATH_CM4 \
                -D__FPU_PRESENT=1
 FW_CFH_SAN := -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all

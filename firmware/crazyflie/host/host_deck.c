@@ -94,7 +94,7 @@ void SYSCFG_EXTILineConfig(uint8_t port_source, uint8_t pin_source)
 
 void EXTI_Init(EXTI_InitTypeDef *init) { (void)init; }
 
-/* system.c: the self-test passed long ago. */
+/* system.c: the self-test passed long ago (docs/crazyflie.md §1.5). */
 void systemWaitStart(void) {}
 
 /* mem.c, log.c: nothing reads the deck's memory; the estimate the TDoA3 tag would transmit in
@@ -114,7 +114,8 @@ float logGetFloat(logVarId_t varid)
 
 /* console.c, eprintf.c: DEBUG_PRINT is eprintf(consolePutchar, ...); both go to stderr with the C
  * library's printf. glibc prints a NULL %s as "(null)": locodeck.c prints
- * algorithmsList[lpsMode_auto].name, which is NULL, at its first mode switch. */
+ * algorithmsList[lpsMode_auto].name, which is NULL, at its first mode switch (docs/crazyflie.md
+ * §9.2). */
 int consolePutchar(int ch)
 {
   return fputc(ch, stderr);

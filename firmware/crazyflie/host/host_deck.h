@@ -11,7 +11,7 @@
  * from tasks only inside taskENTER_CRITICAL / taskEXIT_CRITICAL: uwbTask may preempt. */
 extern fake_dw1000_t host_dw1000;
 
-/* locodeck.c's interrupt handler (not in its header). */
+/* locodeck.c's interrupt handler (not in its header; docs/crazyflie.md §3). */
 void EXTI11_Callback(void);
 
 /* The EXTI line's edge detector: calls EXTI11_Callback when the chip's IRQ pin has risen since

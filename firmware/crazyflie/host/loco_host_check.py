@@ -7,7 +7,8 @@ binary (tests/test_loco_host.c), runs it, and checks its records:
 
 - every frame was injected (the fake DW1000's receiver was on each time);
 - every TDoA3 packet reached Bitcraze's ``tdoaEngineProcessPacketFiltered`` with exactly the
-  injected 40-bit RX stamp and the packet's own TX stamp, from the right anchor;
+  injected 40-bit RX stamp (CIR_PWR = 0, docs/crazyflie.md §4.2) and the packet's own TX stamp,
+  from the right anchor;
 - the TDoA measurements that reached ``estimatorEnqueue`` are, packet for packet, those of the
   emulator's reference engine (``emulator.tdoa_engine``, fed the same packets at the tag
   milliseconds the firmware saw): the same anchor pair, the distance difference within one tick.

@@ -7,7 +7,8 @@
 #include <stdint.h>
 
 typedef struct {
-  uint32_t overflows;      /* appchannelHasOverflowOccurred(): the app channel's 10-slot queue dropped packets */
+  uint32_t overflows;      /* appchannelHasOverflowOccurred(): the app channel's 10-slot queue
+                              dropped packets (docs/crazyflie.md §2) */
   uint32_t link_errors;    /* ERROR frames sent (overflows included) */
   uint32_t injected;       /* frames handed to the fake DW1000 */
   uint32_t inject_waits;   /* injection attempts refused by the fake (receiver off or a frame pending), retried */

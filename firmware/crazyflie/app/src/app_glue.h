@@ -19,7 +19,8 @@ void app_glue_init(uint8_t radio_id);
  * uwbTask handles it after this returns). */
 void app_glue_uwb_event(const uint8_t *frame, size_t len, uint64_t now_us);
 /* The DUT's own P2P frame due after an event at now_us, or 0; the link sends it upstream as
- * UWB_TX (stock firmware has no TX path for it: its TDoA3 tag never transmits). */
+ * UWB_TX (stock firmware has no TX path for it: its TDoA3 tag never transmits, docs/crazyflie.md
+ * §4.3). */
 size_t app_glue_p2p_tx(uint64_t now_us, uint8_t *buf, size_t cap);
 /* A formation table; false: this way has none (the link reports it). */
 bool app_glue_table(const uint8_t *blob, size_t len, int8_t *status);

@@ -16,7 +16,8 @@
 
 #include "app_counters.h"
 
-/* The pins and EXTI line locodeck.c uses (its CS_PIN, GPIO_PIN_IRQ, EXTI_LineN). */
+/* The pins and EXTI line locodeck.c uses (its CS_PIN, GPIO_PIN_IRQ, EXTI_LineN; docs/crazyflie.md
+ * §3 and §4.1). */
 #ifdef CONFIG_DECK_LOCODECK_USE_ALT_PINS
 #define LOCO_IRQ_PIN DECK_GPIO_IO2
 #define LOCO_EXTI_LINE EXTI_Line5
@@ -34,8 +35,10 @@ void __wrap_digitalWrite(const deckPin_t pin, const uint32_t val);
 int __wrap_digitalRead(const deckPin_t pin);
 
 static fake_dw1000_t fake;
-static bool fake_ready;  /* initialised on first use: the deck's init runs before appMain */
-static bool cs_low;      /* the Loco chip select is asserted */
+static bool fake_ready;  /* initialised on first use: the deck's init runs before appMain
+                            (docs/crazyflie.md §1.5) */
+static bool cs_low;      /* the Loco chip select is asserted: only then is an SPI exchange the
+                            fake's (docs/crazyflie.md §4.1) */
 static bool cs_fresh;    /* ... and no exchange happened since it went low */
 
 /* The fake holds one transmitted frame; each exchange that may have started a transmission moves

@@ -5,8 +5,9 @@
  * locodeck.c's SPI transactions (while the Loco chip select DECK_GPIO_IO1 is low) and its IRQ-pin
  * reads to the one fake instance; every other deck's SPI traffic and pins pass through. A rising
  * fake IRQ raises the Loco EXTI line in software, so Bitcraze's own interrupt path runs
- * (EXTI callback -> uwbTask -> dwHandleInterrupt -> the TDoA algorithm). Calls into the fake are
- * serialised with critical sections (each is a copy of at most one frame).
+ * (EXTI callback -> uwbTask -> dwHandleInterrupt -> the TDoA algorithm; docs/crazyflie.md §3 and
+ * §4.1). Calls into the fake are serialised with critical sections (each is a copy of at most one
+ * frame).
  */
 #ifndef DW1000_BUS_H
 #define DW1000_BUS_H

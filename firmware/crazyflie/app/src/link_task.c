@@ -1,23 +1,25 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
- * The bench link on the app channel (CRTP port 13, channel 2; firmware/LINK_FRAMES.md), with
- * firmware/link's reassembler and encoder, the same code as cf-sitl. appMain is the app task
- * (app-config: priority 3, 4 KB stack) and never blocks for longer than one receive wait of 1 ms,
- * so it also polls, at least once per millisecond:
- *   - the app channel's overflow flag: its 10-slot queue dropped packets (they never reached the
- *     link). Reported as ERROR QUEUE_FULL with rx_type 0 (LINK_FRAMES.md §5, "The Crazyflie app"),
- *     counted in hil.overflows; the next packet then also shows a SEQ_GAP;
+ * The bench link on the app channel (CRTP port 13, channel 2, docs/crazyflie.md §2;
+ * firmware/LINK_FRAMES.md), with firmware/link's reassembler and encoder, the same code as
+ * cf-sitl. appMain is the app task (app-config: priority 3, 4 KB stack) and never blocks for
+ * longer than one receive wait of 1 ms (at 1,400 packets/s the app channel's queue lasts 7 ms,
+ * docs/crazyflie.md §2), so it also polls, at least once per millisecond:
+ *   - the app channel's overflow flag (cleared as it is read): its 10-slot queue dropped packets
+ *     (they never reached the link). Reported as ERROR QUEUE_FULL with rx_type 0
+ *     (LINK_FRAMES.md §5, "The Crazyflie app"), counted in hil.overflows; the next packet then
+ *     also shows a SEQ_GAP;
  *   - the injection FIFO: injected UWB frames wait here while the fake DW1000 still holds the
  *     previous one; each accepted frame starts a UWB event (app_glue_uwb_event) and the task
- *     yields, so that Bitcraze's uwbTask (same priority) handles it at once;
+ *     yields, so that Bitcraze's uwbTask (same priority) handles it at once (docs/crazyflie.md §3);
  *   - frames the firmware transmitted through the fake DW1000, sent upstream as UWB_TX with their
  *     DW1000 TX time, and the core way's own P2P frames;
  *   - the latest captured commander setpoint, sent as SETPOINT when its number changes.
  * Real time only (a Crazyflie cannot run in lockstep): DUT time is usecTimestamp(); ADVANCE is
  * answered NOT_LOCKSTEP + ACK, as LINK_FRAMES.md §4 says. The fake DW1000's SYS_TIME is the latest
- * injected RX stamp extrapolated at the nominal 63.8976 GHz, as cf-sitl's clock.
- * Upstream packets go through appchannelSendDataPacket (never blocks); one the CRTP TX queue refuses
- * is counted in hil.upDropped.
+ * injected RX stamp extrapolated at the nominal 63.8976 GHz, as cf-sitl's clock (docs/crazyflie.md
+ * §4.3). Upstream packets go through appchannelSendDataPacket (never blocks); one the CRTP TX queue
+ * (200 deep, docs/crazyflie.md §2) refuses is counted in hil.upDropped.
  */
 #include <string.h>
 
@@ -41,7 +43,8 @@
 #define MASK40 0xFFFFFFFFFFull
 #define HALF40 0x8000000000ull
 #define TICKS_PER_10US 638976u    /* 63.8976 GHz */
-#define TX_DELAY_US 500u          /* the fork's delayed TX (cf-sitl's SITL_TX_DELAY_US) */
+/* The fork's delayed TX (cf-sitl's SITL_TX_DELAY_US; docs/lps_tdoa3.md §3). */
+#define TX_DELAY_US 500u
 #define RX_WAIT_MS 1
 #define PENDING_MAX 4u
 #define STACK_CHECK_EVERY 256u

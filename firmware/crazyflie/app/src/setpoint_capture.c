@@ -74,7 +74,8 @@ static void capture(const setpoint_t *sp, bool from_core, uint8_t status, uint64
   taskEXIT_CRITICAL();
 }
 
-/* The commander takes a setpoint only at or above its active priority (commander.c). */
+/* The commander takes a setpoint only at or above its active priority (commander.c;
+ * docs/crtp_cflib.md §9). */
 void __wrap_commanderSetSetpoint(setpoint_t *setpoint, int priority)
 {
   bool taken = priority >= commanderGetActivePriority();

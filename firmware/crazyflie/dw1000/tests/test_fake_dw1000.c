@@ -1,7 +1,8 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* The fake DW1000 under Bitcraze's own libdw1000 (built from the pinned crazyflie-firmware):
  * the start-up locodeck.c's dwm1000Init makes, the receive path of lpsTdoa3Tag.c's rxcallback
- * (locodeck.c -> libdw1000 -> the tag), transmissions immediate and delayed, and raw SPI abuse. */
+ * (locodeck.c -> libdw1000 -> the tag; docs/crazyflie.md §3), transmissions immediate and delayed,
+ * and raw SPI abuse. */
 #include <inttypes.h>
 #include <stdio.h>
 #include <stdlib.h>

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* Host stand-in for the STM32 standard peripheral header: only the types and constants
- * locodeck.c and the deck API headers name (EXTI set-up, SPI prescalers). */
+ * locodeck.c and the deck API headers name (EXTI set-up, SPI prescalers; docs/crazyflie.md §9.2). */
 #ifndef STM32FXXX_H_
 #define STM32FXXX_H_
 

@@ -3,7 +3,9 @@
  * the TDoA3 tag, the TDoA engine and libdw1000 from the pinned firmware on FreeRTOS's POSIX
  * port, the fake DW1000 under the deck shim (host_deck.h). An injector task below the LPS
  * task's priority runs the driver's own init, then paces the frames of argv[1] by their times
- * and raises locodeck's EXTI callback (the shim's edge detector), which wakes uwbTask.
+ * and raises locodeck's EXTI callback (the shim's edge detector), which wakes uwbTask
+ * (docs/crazyflie.md §9.2). FreeRTOS's POSIX port ticks in real time, so a run lasts as long as
+ * its frames, and the callback runs from a task (docs/crazyflie.md §9.4).
  *
  * Input (argv[1]): one frame a line, "<t_ns> <rx_ticks> <hex>" (t_ns from the first frame on).
  * Output (stdout), in order:
