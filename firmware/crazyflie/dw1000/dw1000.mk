@@ -58,17 +58,17 @@ dw1000-other-tree:
 $(FW_DW_TREE): $$(if $$(filter $$(CF_FIRMWARE_DIR),$$(if $$(wildcard $$@),$$(file < $$@))),,dw1000-other-tree)
 	@mkdir -p $(@D) && echo '$(CF_FIRMWARE_DIR)' > $@
 
-# Bitcraze's libdw1000, with its own flags (plain, and with the sanitizers added).
-$(FW_DW_OUT)/bitcraze/%.o: $$(FW_DW_LIBDW_DIR)/src/%.c $$(FW_DW_LIBDW_HDRS) $$(CF_FIRMWARE_STAMP) \
-                           $(FW_DW_TREE) | $$(CF_FIRMWARE_CHECK)
+# Bitcraze's libdw1000, with its own flags (plain, and with the sanitizers added). The
+# prerequisites are the tree's stamps, not its files: on a fresh clone those do not exist yet when
+# make chooses these rules (it would find no rule); the stamps change with the tree.
+$(FW_DW_OUT)/bitcraze/%.o: $$(CF_FIRMWARE_STAMP) $(FW_DW_TREE) | $$(CF_FIRMWARE_CHECK)
 	@mkdir -p $(@D)
-	$(HOST_CC) $(FW_DW_BITCRAZE_CFLAGS) $(FW_DW_LIBDW_INC) -c -o $@ $<
+	$(HOST_CC) $(FW_DW_BITCRAZE_CFLAGS) $(FW_DW_LIBDW_INC) -c -o $@ $(FW_DW_LIBDW_DIR)/src/$*.c
 
-$(FW_DW_OUT)/bitcraze/san/%.o: $$(FW_DW_LIBDW_DIR)/src/%.c $$(FW_DW_LIBDW_HDRS) $$(CF_FIRMWARE_STAMP) \
-                               $(FW_DW_TREE) | $$(CF_FIRMWARE_CHECK)
+$(FW_DW_OUT)/bitcraze/san/%.o: $$(CF_FIRMWARE_STAMP) $(FW_DW_TREE) | $$(CF_FIRMWARE_CHECK)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(FW_DW_BITCRAZE_CFLAGS) -O1 -fno-omit-frame-pointer -fsanitize=address,undefined \
-	  -fno-sanitize-recover=all $(FW_DW_LIBDW_INC) -c -o $@ $<
+	  -fno-sanitize-recover=all $(FW_DW_LIBDW_INC) -c -o $@ $(FW_DW_LIBDW_DIR)/src/$*.c
 
 FW_DW_LIBDW_OBJS     := $(FW_DW_OUT)/bitcraze/libdw1000.o $(FW_DW_OUT)/bitcraze/libdw1000Spi.o
 FW_DW_LIBDW_SAN_OBJS := $(FW_DW_OUT)/bitcraze/san/libdw1000.o $(FW_DW_OUT)/bitcraze/san/libdw1000Spi.o

@@ -88,8 +88,10 @@ $(FW_CFH_AUTOCONF_STAMP): $(FW_DW_TREE) $$(CF_FIRMWARE_STAMP) | $$(CF_FIRMWARE_C
 .SECONDARY: $(FW_CFH_OUT)/plain/bitcraze.a $(FW_CFH_OUT)/san/bitcraze.a
 
 # Bitcraze's and FreeRTOS's objects, one archive per build (the sources are the pinned tree's: they
-# change only with the tree, and then all of them do).
-$(FW_CFH_OUT)/%/bitcraze.a: $$(FW_CFH_BITCRAZE_SRCS) $(FW_CFH_AUTOCONF_STAMP) $(wildcard $(FW_CFH_DIR)/shim/*.h)
+# change only with the tree, and then all of them do). The prerequisite is the tree's stamp, not its
+# files: on a fresh clone those do not exist when make chooses this rule (it would find no rule),
+# and the stamp changes with the tree (a new clone, or another CRAZYFLIE_BASE: FW_DW_TREE).
+$(FW_CFH_OUT)/%/bitcraze.a: $(FW_CFH_AUTOCONF_STAMP) $(wildcard $(FW_CFH_DIR)/shim/*.h)
 	@rm -rf $(@D)/bitcraze && mkdir -p $(@D)/bitcraze
 	@echo "crazyflie host ($*): compiling $(words $(FW_CFH_BITCRAZE_SRCS)) files of $(CF_FIRMWARE_DIR)"
 	@set -e; for src in $(FW_CFH_BITCRAZE_SRCS); do \
