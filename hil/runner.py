@@ -22,6 +22,7 @@ INCONCLUSIVE instead of a false PASS or FAIL.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import datetime
@@ -47,6 +48,8 @@ from hil.link.formation_table import encode_table
 from hil.plant import Plant
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import part_path
+from hil.recording.schema import RUN_COMPLETED
+from hil.recording.writer import RecorderError, end_reason
 from hil.report.build import build_report
 from hil.scheduler import LockstepScheduler, RealtimeScheduler, Window
 
@@ -406,6 +409,12 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
             except DutLinkLostError as lost:
                 failure = str(DutLinkLostError(max(lost.t_s, loop.t_s), lost.reason))
                 rec.put(recorder.event, _ns(loop.t_s), "bench", failure, "ERROR")
+            except BaseException as error:  # Ctrl-C, SIGTERM, a bench error: the run record says so
+                with contextlib.suppress(RecorderError):
+                    recorder.run_end(covered_s=loop.t_s, duration_s=scenario.duration_s, end=end_reason(error))
+                raise
+            rec.put(recorder.run_end, covered_s=loop.t_s, duration_s=scenario.duration_s,
+                    end=failure or RUN_COMPLETED)
             if failure is None:
                 # cflib's link teardown idles on its threads' 1 s timeouts: judge the budgets meanwhile.
                 closing = threading.Thread(target=dut.close, name="close DUT")

@@ -5,11 +5,12 @@ The same code judges a live run's recording and a replayed one: everything comes
 A result is INCONCLUSIVE (with the reason) when the bench fell behind at or before the end of the
 budget's window (``/bench/health``), when the data a metric needs is absent, when the metric is
 undefined on the data (e.g. no P2P traffic to compare with), or when it rests on fewer samples than
-the budget requires.
+the budget requires. A run that did not complete never PASSes (``judged_on_completion``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
@@ -22,7 +23,7 @@ import numpy.typing as npt
 from emulator.types import FloatArray
 from hil.budgets import metrics as m
 from hil.budgets.spec import Budget, Window, applicable
-from hil.recording.reader import Recording
+from hil.recording.reader import Completion, Recording
 from hil.recording.writer import Recorder
 
 SIGNALS: Mapping[str, str] = {
@@ -261,12 +262,28 @@ def evaluate_one(run: Run, budget: Budget) -> BudgetResult:
     return BudgetResult(budget, measured.value, verdict, measured.samples, clock, window, reason)
 
 
+def judged_on_completion(result: BudgetResult, completion: Completion) -> BudgetResult:
+    """``result`` as a run's completion allows: an incomplete run never PASSes. A run that says it
+    failed (ERROR event, ``run`` record) FAILs every budget; one that cannot prove it completed
+    (crashed, recovered, older contract) is INCONCLUSIVE unless the budget FAILed anyway."""
+    if completion.completed:
+        return result
+    if completion.failed or result.verdict is Verdict.FAIL:
+        verdict = Verdict.FAIL
+    else:
+        verdict = Verdict.INCONCLUSIVE
+    reason = completion.reason + (f"; {result.reason}" if result.reason else "")
+    return dataclasses.replace(result, verdict=verdict, reason=reason)
+
+
 def evaluate(recording: Recording, budgets: Iterable[Budget]) -> list[BudgetResult]:
-    """Judge every budget that applies to the recording's scenario and variant, in the given order."""
+    """Judge every budget that applies to the recording's scenario and variant, in the given order,
+    on what the run's completion allows (``judged_on_completion``)."""
     scenario = recording.provenance["scenario"]
     variant = recording.provenance.get("variant")
     run = Run(recording)
-    return [evaluate_one(run, b) for b in applicable(budgets, scenario, variant)]
+    done = recording.completion
+    return [judged_on_completion(evaluate_one(run, b), done) for b in applicable(budgets, scenario, variant)]
 
 
 def record_results(recorder: Recorder, t_ns: int, results: Iterable[BudgetResult]) -> None:
@@ -288,6 +305,7 @@ __all__ = [
     "Verdict",
     "evaluate",
     "evaluate_one",
+    "judged_on_completion",
     "record_results",
     "resolve_window",
 ]

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The printed budget table: one aligned row per result, reasons for INCONCLUSIVE rows below it."""
+"""The printed budget table: one aligned row per result, the reasons of rows that did not PASS below it."""
 
 from __future__ import annotations
 
@@ -60,10 +60,11 @@ def format_table(results: Sequence[BudgetResult]) -> str:
         padded = [cell.ljust(width) for cell, width in zip(cells, widths, strict=False)]
         lines.append("  ".join([*padded, cells[-1]]).rstrip())
     lines.insert(1, "  ".join("-" * w for w in widths) + "  " + "-" * len(HEADER[-1]))
-    notes = [f"{r.budget.name}: {r.reason}" for r in results if r.verdict is Verdict.INCONCLUSIVE]
+    notes = [f"{r.verdict.value} {r.budget.name}: {r.reason}" for r in results
+             if r.verdict is not Verdict.PASS and r.reason]
     if notes:
         lines.append("")
-        lines.extend(f"INCONCLUSIVE {note}" for note in notes)
+        lines.extend(notes)
     return "\n".join(lines)
 
 

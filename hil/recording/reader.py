@@ -108,6 +108,59 @@ class ClockInfo:
 
 
 @dataclass(frozen=True)
+class Completion:
+    """Whether the recorded run completed (CONTRACT.md, ``run``): it covered the scenario duration,
+    ended cleanly and logged no ERROR event. A recording that cannot prove it is incomplete."""
+
+    completed: bool
+    failed: bool
+    """The run itself says it failed (an ERROR event, or its ``run`` record): budgets judged on it FAIL.
+    An incomplete run that does not say why (crashed, recovered, older contract) is INCONCLUSIVE."""
+    reason: str
+    """Why the run is incomplete, the text of its ERROR events included; empty when it completed."""
+    errors: tuple[Event, ...]
+    """The ERROR and FATAL events of ``/events``."""
+    trimmed: str
+    """What the ``trim`` record says was cut (empty for an untrimmed file)."""
+
+    def describe(self) -> str:
+        """One line: "run completed" or "run INCOMPLETE: <reason>", and what a trim cut."""
+        text = "run completed" if self.completed else f"run {'FAILED' if self.failed else 'INCOMPLETE'}: {self.reason}"
+        return f"{text} ({self.trimmed})" if self.trimmed else text
+
+
+def completion(metadata: dict[str, dict[str, str]], version: str, events: list[Event]) -> Completion:
+    """The Completion of a recording from its metadata, contract version and events."""
+    errors = tuple(e for e in events if e.level in s.FAILURE_LEVELS)
+    said = "; ".join(f"{e.level} at t = {e.t_s:.3f} s: {e.message}" for e in errors)
+    trim = metadata.get("trim")
+    trimmed = ""
+    if trim is not None:
+        window = f"{trim.get('start_s', '0')} .. {trim.get('end_s') or 'end'} s"
+        trimmed = f"trimmed from {trim.get('source', '?')} to {window}"
+    run = metadata.get(s.RUN)
+    reasons: list[str] = []
+    failed = bool(errors)
+    if run is None:
+        recovery = metadata.get("recovery")
+        if version == "1":
+            reasons.append("a contract version 1 recording has no run record: whether its run completed is unknown")
+        elif recovery is not None:
+            reasons.append(f"recovered from an unfinished file ({recovery.get('messages', '?')} messages, "
+                           f"stopped by {recovery.get('stopped_by', '?')}): the run did not finish")
+        else:
+            reasons.append("no run record: the run did not end cleanly")
+    elif run.get("completed") != "true":
+        failed = True
+        covered, duration = run.get("covered_s", ""), run.get("duration_s", "")
+        got = f" after {float(covered):g} of {float(duration):g} s" if covered and duration else ""
+        reasons.append(f"the run did not complete{got}: {run.get('end') or 'no reason given'}")
+    if said:
+        reasons.append(said)
+    return Completion(not reasons, failed, "; ".join(reasons), errors, trimmed)
+
+
+@dataclass(frozen=True)
 class TopicTimes:
     """Per-message times of one topic, in log_time order (bench seconds) and MCAP sequence numbers."""
 
@@ -185,6 +238,15 @@ class Recording:
 
     def topics(self) -> list[str]:
         return sorted(self._topics)
+
+    @property
+    def completion(self) -> Completion:
+        """Whether the run completed (its ``run`` record, its ERROR events; see ``Completion``)."""
+        found: Completion = self._cached(
+            "completion",
+            lambda: completion(self._metadata, self.provenance["contract_version"], self.events()),
+        )
+        return found
 
     def metadata(self, name: str) -> dict[str, str]:
         """A metadata record by name (e.g. "provenance", "clock", "formation", "dut_clock")."""
@@ -422,11 +484,11 @@ def _provenance(path: Path, metadata: dict[str, dict[str, str]]) -> dict[str, st
     for key in (*s.PROVENANCE_KEYS, "created", "contract_version"):
         if not provenance.get(key):
             raise RecordingError(path, f"metadata provenance.{key}", "missing or empty")
-    if provenance["contract_version"] != s.CONTRACT_VERSION:
+    if provenance["contract_version"] not in s.READABLE_VERSIONS:
         raise RecordingError(
             path,
             "metadata provenance.contract_version",
-            f"{provenance['contract_version']!r}, this reader reads {s.CONTRACT_VERSION!r}",
+            f"{provenance['contract_version']!r}, this reader reads {', '.join(s.READABLE_VERSIONS)}",
         )
     return dict(provenance)
 
@@ -448,5 +510,5 @@ def _clock(path: Path, metadata: dict[str, dict[str, str]]) -> ClockInfo:
     return ClockInfo(wall0_ns, clock["domain"], clock.get("dut_offset_method", ""))
 
 
-__all__ = ["SETPOINT_DTYPE", "Budget", "ClockInfo", "Event", "Frame", "HealthSample", "Recording",
+__all__ = ["SETPOINT_DTYPE", "Budget", "ClockInfo", "Completion", "Event", "Frame", "HealthSample", "Recording",
            "RecordingError", "TopicTimes"]

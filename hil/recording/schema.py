@@ -16,8 +16,12 @@ from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
 from mcap_protobuf.schema import build_file_descriptor_set
 
-CONTRACT_VERSION = "1"
-"""Bumped whenever a topic, field or metadata key of CONTRACT.md changes meaning."""
+CONTRACT_VERSION = "2"
+"""Bumped whenever a topic, field or metadata key of CONTRACT.md changes meaning. Version 2 added
+the ``run`` metadata record (whether the run completed)."""
+READABLE_VERSIONS = ("1", "2")
+"""Contract versions the reader opens. A version 1 file has no ``run`` record: it is judged as a
+run whose completion is unknown (INCONCLUSIVE), never as a completed one."""
 
 TRUTH_PREFIX = "/truth/"
 EVENTS = "/events"
@@ -61,6 +65,14 @@ LOG_LEVELS = {name: value for name, value in Log.Level.items() if name != "UNKNO
 PROVENANCE_KEYS = ("scenario", "variant", "seed", "dut", "dut_uri", "dut_agent", "firmware", "bench_version")
 """Keys of the ``provenance`` metadata the caller must give; the recorder adds ``created`` (unless
 given) and ``contract_version``, and the reader requires all of them."""
+
+RUN = "run"
+"""The metadata record saying how the run ended (CONTRACT.md, Metadata records)."""
+RUN_KEYS = ("completed", "covered_s", "duration_s", "end")
+RUN_COMPLETED = "completed"
+"""``run.end`` of a run that covered its scenario duration and ended cleanly."""
+FAILURE_LEVELS = ("ERROR", "FATAL")
+"""``/events`` levels that say the run failed."""
 
 VERDICTS = ("PASS", "FAIL", "INCONCLUSIVE")
 CLOCK_DOMAINS = ("virtual", "dut", "host")

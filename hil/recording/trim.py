@@ -4,7 +4,9 @@
 Used to make the <= 1 MB fixtures under ``recordings/`` for CI. The copy keeps every metadata
 record and attachment (provenance, clock, formation, scenario.toml), every contract channel
 (so the result opens with ``Recording.open``), the source's bench time (no re-basing) and the
-messages' sequence numbers, and adds a ``trim`` metadata record saying what was cut.
+messages' sequence numbers, and adds a ``trim`` metadata record saying what was cut. The source's
+``run`` record is copied with the rest, so a trimmed recording of a completed run stays judgeable and
+one of an incomplete run stays incomplete; the ``trim`` record also says how the source's run ended.
 """
 
 from __future__ import annotations
@@ -99,6 +101,8 @@ def trim(
             "start_s": repr(start_s),
             "end_s": "" if end_s is None else repr(end_s),
             "topics": ",".join(selected),
+            "source_duration_s": repr(recording.duration_s),
+            "source_completion": recording.completion.describe(),
         },
     )
     path = copier.out.finish()

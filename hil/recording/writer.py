@@ -51,7 +51,7 @@ WAKE_BATCH = 512
 """Records waiting that make the caller wake the feeder thread before its period ends."""
 START_TIMEOUT_S = 60.0
 """Host time the writer process has to write the file's start (it takes milliseconds)."""
-RESERVED_METADATA = ("provenance", "clock", "dut_clock")
+RESERVED_METADATA = ("provenance", "clock", "dut_clock", s.RUN)
 BROADCAST = "*"
 """``receiver`` of a frame the DUT transmitted: every agent in range may hear it."""
 
@@ -111,6 +111,7 @@ class Recorder:
         self._handover = threading.Condition(self._lock)
         self._failure: str | None = None
         self._closing = False
+        self._run_written = False
         self._written = 0
         self._flushed = 0
         self._flushes = 0
@@ -142,8 +143,7 @@ class Recorder:
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
-        reason = None if exc_type is None else f"run ended by {exc_type.__name__}: {exc}"
-        self._close(reason)
+        self._close(None if exc_type is None else end_reason(exc))
 
     @property
     def path(self) -> Path:
@@ -358,6 +358,27 @@ class Recorder:
                 raise RecordInputError(f"metadata {name}.{key}", "keys and values must be strings")
         self._put((wp.METADATA, name, dict(data)))
 
+    def run_end(self, *, covered_s: float, duration_s: float, end: str = s.RUN_COMPLETED) -> None:
+        """The ``run`` metadata record: how far the run got (``covered_s`` of the scenario's
+        ``duration_s``, bench seconds) and how it ended (``end``: ``"completed"``, or why it stopped).
+        ``completed`` is true only for a clean end that covered the whole duration. Written once,
+        before the budgets are judged; a file closed on an exception without it gets one saying why the
+        run did not complete, one closed without it has none (its completion is unknown).
+        An ``/events`` entry (one message, after the record) says the same: once it is flushed, so is the record."""
+        if self._run_written:
+            raise RecordInputError("run", "the run record is already written")
+        covered = check_real("covered_s", covered_s, finite=True)
+        duration = check_real("duration_s", duration_s, finite=True)
+        if covered < 0 or duration <= 0:
+            raise RecordInputError("run", f"covered_s {covered} must be >= 0 and duration_s {duration} > 0")
+        end = check_text("end", end)
+        completed = end == s.RUN_COMPLETED and covered >= duration - 1e-6
+        self._put((wp.METADATA, s.RUN, _run_record(completed, repr(covered), repr(duration), end)))
+        self._run_written = True
+        said = "run completed" if completed else f"run did not complete: {end}"
+        self.event(round(covered * 1e9), "bench", f"{said} ({covered:g} of {duration:g} s)",
+                   "INFO" if completed else "WARNING")
+
     def formation(self, targets: Mapping[str, Sequence[float]]) -> None:
         """The ``formation`` metadata: each agent's target position as a JSON array."""
         if not targets:
@@ -416,8 +437,14 @@ class Recorder:
         return self._final
 
     def _last_records(self, reason: str | None) -> list[tuple[Any, ...]]:
-        """The ``dut_clock`` metadata and the STOP."""
-        return [(wp.METADATA, "dut_clock", self._dut.metadata()), (wp.STOP, reason)]
+        """A ``run`` record saying the run ended on ``reason`` if there is one and the caller wrote no
+        record, the ``dut_clock`` metadata and the STOP. (Closed without a reason or a record, the file
+        has no ``run`` record: whether its run completed is unknown.)"""
+        records: list[tuple[Any, ...]] = []
+        if reason is not None and not self._run_written:
+            self._run_written = True
+            records.append((wp.METADATA, s.RUN, _run_record(False, "", "", reason)))
+        return [*records, (wp.METADATA, "dut_clock", self._dut.metadata()), (wp.STOP, reason)]
 
     def _raise_failure(self) -> None:
         if self._failure is not None:
@@ -472,6 +499,20 @@ class Recorder:
             if not finished and self._failure is None:
                 self._failure = f"it ended ({_exit_reason(code)}) before finishing the file"
             self._flush_done.notify_all()
+
+
+def _run_record(completed: bool, covered_s: str, duration_s: str, end: str) -> dict[str, str]:
+    return {"completed": str(completed).lower(), "covered_s": covered_s, "duration_s": duration_s, "end": end}
+
+
+def end_reason(exc: BaseException | None) -> str:
+    """Why a run ended on ``exc``, as the ERROR event and the ``run`` record say it."""
+    if isinstance(exc, KeyboardInterrupt):
+        return "run ended by KeyboardInterrupt (Ctrl-C / SIGINT)"
+    if isinstance(exc, SystemExit) and exc.code == 128 + signal.SIGTERM:
+        return "run ended by SIGTERM"
+    name = "None" if exc is None else type(exc).__name__
+    return f"run ended by {name}: {exc}" if str(exc) else f"run ended by {name}"
 
 
 def _exit_reason(code: int) -> str:

@@ -112,6 +112,7 @@ def _record(path: Path, truth_agent: str, target: list[float]) -> Path:
         rec.formation({"0x33": target})
         for k in range(200):
             rec.truth(k * 100_000_000, truth_agent, [-0.70, 0.75, 1.5])
+        rec.run_end(covered_s=19.9, duration_s=19.9)
     return path
 
 

@@ -189,7 +189,7 @@ def test_sigterm_finishes_the_file(tmp_path: Path) -> None:
     assert len(xyz) >= written
     assert_contiguous_truth(rec, len(xyz))
     last = rec.events()[-1]
-    assert (last.level, last.name, last.message) == ("ERROR", "bench", "run ended by SystemExit: 143")
+    assert (last.level, last.name, last.message) == ("ERROR", "bench", "run ended by SIGTERM")
 
 
 def test_a_program_that_never_closes_its_recorder_still_gets_a_finished_file(tmp_path: Path) -> None:
