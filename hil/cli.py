@@ -20,8 +20,9 @@ from hil.dut.world_only import run_world_only
 from hil.link.capacity import LinkCapacityError
 from hil.link.formation_table import TableError
 from hil.profile import MEASURE_S, PIL_SHIFT, WARMUP_S, ProfileError, ProfileOptions, run_profile
-from hil.recording import RecordingError, install_sigterm_handler
-from hil.recording.recover import recover
+from hil.recording import Recording, RecordingError, install_sigterm_handler
+from hil.recording.mcapfile import RecordingExistsError
+from hil.recording.recover import NothingRecoveredError, recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
 from hil.runner import RunOptions, judged_runs, prepare, run_scenario, summary
@@ -127,28 +128,55 @@ def _cmd_profile(args: argparse.Namespace) -> int:
     return 1 if result.failures else 0
 
 
+def _print_completion(recording: Recording) -> None:
+    """How the recorded run ended, and every ERROR event it logged, one line each."""
+    done = recording.completion
+    print(f"  {done.describe()}")
+    for event in done.errors:
+        print(f"  {event.level} at t = {event.t_s:.3f} s ({event.name}): {event.message}")
+
+
 def _cmd_budgets(args: argparse.Namespace) -> int:
     budgets = load_budget_dir(args.budget_dir)
     worst = 0
     for path in args.recordings:
-        results = ReplayDut(Path(path)).judge(budgets)
+        replay = ReplayDut(Path(path))
+        results = replay.judge(budgets)
         print(f"{path}:")
+        _print_completion(replay.recording)
+        if not results:
+            prov = replay.recording.provenance
+            print(f"  no budget of {args.budget_dir} applies to {prov['scenario']}/{prov['variant']}: "
+                  "nothing was judged")
+            worst = 1
+            continue
         print(format_table(results))
-        if any(r.verdict != "PASS" for r in results):
+        if any(r.verdict != "PASS" for r in results) or not replay.recording.completion.completed:
             worst = 1
     return worst
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(args.recording).with_suffix("")
+    recording = Recording.open(args.recording)
+    print(f"{args.recording}:")
+    _print_completion(recording)
     for written in build_report(args.recording, out):
         print(written)
-    return 0
+    return 0 if recording.completion.completed else 1
 
 
 def _cmd_recover(args: argparse.Namespace) -> int:
-    report = recover(args.file, args.out, overwrite=args.overwrite)
-    print(report)
+    try:
+        report = recover(args.file, args.out, overwrite=args.overwrite)
+    except RecordingExistsError as error:
+        print(f"hil recover: {error}: pass --overwrite to replace it, or --out to write elsewhere",
+              file=sys.stderr)
+        return 2
+    except NothingRecoveredError as error:
+        print(f"hil recover: {error}", file=sys.stderr)
+        return 1
+    print(report.summary())
     return 0
 
 

@@ -42,21 +42,52 @@ def part_path(final: Path) -> Path:
     return final.with_name(final.name + ".part")
 
 
+class RecordingExistsError(FileExistsError):
+    """The target of a new recording is taken: by a finished recording (replaced only when asked to
+    overwrite), by a run writing it right now, or by a crashed run's ``.part`` (never replaced)."""
+
+    def __init__(self, path: Path, why: str) -> None:
+        super().__init__(f"{path}: {why}")
+        self.path = path
+        self.finished = path.suffix == ".mcap"
+        """True when the obstacle is a finished recording (the one case overwriting may replace)."""
+
+
+def check_free(final: Path, *, overwrite: bool = False) -> None:
+    """Raise RecordingExistsError unless a new recording may be written to ``final``: no finished
+    file of that name (unless ``overwrite``) and no ``.part`` (a live writer's, or a crash's evidence)."""
+    part = part_path(final)
+    if part.exists():
+        raise RecordingExistsError(part, _part_obstacle(part))
+    if not overwrite and final.exists():
+        raise RecordingExistsError(final, "a finished recording of that name exists (it is not replaced "
+                                          "unless asked to overwrite)")
+
+
+def _part_obstacle(part: Path) -> str:
+    try:
+        live = being_written(part)
+    except FileNotFoundError:  # it was finished or removed meanwhile
+        return "an unfinished recording was in the way and has just gone: try again"
+    if live:
+        return ("another run is writing this recording right now (its writer holds the file's lock): "
+                "wait for it to end, or record elsewhere")
+    return ("an unfinished recording is in the way (a crashed run's evidence: nobody holds its lock): "
+            "recover it with `hil recover` or delete it")
+
+
 def claim_part(final: Path, *, overwrite: bool = False) -> int:
     """Create ``<final>.part`` exclusively and lock it (``flock``, exclusive); return its descriptor.
 
-    The lock belongs to the open file, so it passes with the descriptor to the process that
-    writes the file and lasts until that process closes it or dies."""
-    if not overwrite and final.exists():
-        raise FileExistsError(f"{final}: recording already exists (pass overwrite=True to replace it)")
+    Refused (RecordingExistsError) by ``check_free``'s rules. The lock belongs to the open file, so it
+    passes with the descriptor to the process that writes the file and lasts until that process
+    closes it or dies."""
+    check_free(final, overwrite=overwrite)
     part = part_path(final)
     try:
         fd = os.open(part, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o644)
-    except FileExistsError:
-        raise FileExistsError(
-            f"{part}: an unfinished recording is in the way (a crashed run's evidence: "
-            "recover it with `hil recover` or delete it)"
-        ) from None
+    except FileExistsError:  # created since check_free looked
+        raise RecordingExistsError(part, _part_obstacle(part)) from None
     fcntl.flock(fd, fcntl.LOCK_EX)
     return fd
 

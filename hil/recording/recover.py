@@ -6,7 +6,9 @@ StreamReader (chunk CRCs checked) and copied into a new file until the first rec
 be read: a chunk is either intact or dropped whole. Metadata and attachments seen are kept, any
 contract channel the crash left out is added, and an ``/events`` entry and a ``recovery``
 metadata record say that the file was recovered and how many messages it holds. A file that a
-live recorder is still writing (its writer process holds the file's lock) is refused.
+live recorder is still writing (its writer process holds the file's lock) is refused, and so is one
+with no intact message (``NothingRecoveredError``, no file written). A recovered file has no ``run``
+record unless the source was finished: its run counts as incomplete.
 """
 
 from __future__ import annotations
@@ -37,6 +39,18 @@ class RecoveryReport:
     """False when the source turned out to be a finished file (copied whole)."""
     stopped_by: str
     """Why copying stopped: the first unreadable record, or "footer" for a finished file."""
+
+    def summary(self) -> str:
+        """What ``hil recover`` prints: where the file went, what it holds, why copying stopped."""
+        how = (f"copied up to the first unreadable record ({self.stopped_by})" if self.truncated
+               else "the source was a finished file, copied whole")
+        return (f"recovered {self.messages} messages on {self.channels} channels, {self.metadata} metadata "
+                f"records and {self.attachments} attachments into {self.path}\n  {how}; the recording "
+                "has no run record, so budgets judged on it are INCONCLUSIVE at best")
+
+
+class NothingRecoveredError(RuntimeError):
+    """The source held no intact message: nothing was recovered and no file was written."""
 
 
 def recovered_path(part: Path) -> Path:
@@ -80,6 +94,11 @@ def recover(part: str | Path, out: str | Path | None = None, *, overwrite: bool 
         except Exception as error:  # a torn record raises EndOfFile, struct.error, CRC or zstd errors
             stopped_by = f"{type(error).__name__}: {error}" if str(error) else type(error).__name__
     out_file = copier.out
+    if copier.messages == 0:
+        out_file.abandon()
+        out_file.part.unlink()
+        raise NothingRecoveredError(f"{source}: nothing to recover, no intact message in it (reading "
+                                    f"stopped at {stopped_by}); no file was written")
     for topic, schema_name in s.REQUIRED_TOPICS.items():
         if not out_file.has_channel(topic):
             out_file.channel(topic, schema_name)

@@ -24,7 +24,7 @@ from test_recording_roundtrip import PROVENANCE, virtual_clock, write_every_topi
 
 from hil.recording.mcapfile import part_path
 from hil.recording.reader import Recording, RecordingError
-from hil.recording.recover import recover, recovered_path
+from hil.recording.recover import NothingRecoveredError, recover, recovered_path
 from hil.recording.writer import Recorder, RecorderError
 from hil.recording.writer_process import BENCH_DIED
 
@@ -162,8 +162,8 @@ def test_a_writer_process_killed_alone_fails_the_recorder_and_keeps_the_part_fil
     with pytest.raises(RecorderError, match="killed by SIGKILL"):
         rec.close()
     assert part_path(path).exists() and not path.exists()
-    recovered = Recording.open(recover(part_path(path)).path)
-    assert recovered.provenance["seed"] == PROVENANCE["seed"]
+    with pytest.raises(NothingRecoveredError):  # its start is there, but no message reached the file
+        recover(part_path(path))
 
 
 def test_recover_refuses_a_file_a_live_recorder_is_writing(tmp_path: Path) -> None:
@@ -245,7 +245,12 @@ def test_recover_any_cut_point_gives_a_prefix(tmp_path: Path) -> None:
     for index, cut in enumerate(cuts):
         part = tmp_path / f"cut{index}.mcap.part"
         part.write_bytes(data[:cut])
-        report = recover(part)
+        try:
+            report = recover(part)
+        except NothingRecoveredError:  # cut inside the first chunk: no file
+            assert not recovered_path(part).exists()
+            counts.append(0)
+            continue
         rec_cut = Recording.open(report.path)
         count = len(rec_cut.truth("0x26")[0]) if rec_cut.agents() else 0
         assert count == report.messages
@@ -259,18 +264,16 @@ def test_recover_any_cut_point_gives_a_prefix(tmp_path: Path) -> None:
     assert [e.message for e in Recording.open(whole.path).events()] == []
 
 
-def test_recover_before_the_first_chunk(tmp_path: Path) -> None:
+def test_recover_before_the_first_chunk_recovers_nothing_and_writes_no_file(tmp_path: Path) -> None:
     full = tmp_path / "every.mcap"
     write_every_topic(full)
     data = full.read_bytes()
     part = tmp_path / "early.mcap.part"
     first_chunk = data.index(b"zstd") - 1 - 8 - 8 * 3 - 4 - 4  # start of the first chunk record
     part.write_bytes(data[:first_chunk])
-    report = recover(part)
-    rec = Recording.open(report.path)  # the contract's channels were added back
-    assert report.messages == 0 and rec.agents() == []
-    assert [e.message for e in rec.events()] == ["recovered from a truncated file: 0 messages"]
-    assert rec.metadata("formation")["0x26"] == "[1.0, 2.0, 1.5]"
+    with pytest.raises(NothingRecoveredError, match="nothing to recover, no intact message"):
+        recover(part)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["early.mcap.part", "every.mcap"]
 
 
 def test_recover_refuses_to_overwrite(tmp_path: Path) -> None:
@@ -322,14 +325,15 @@ def test_a_writer_failure_reaches_the_caller_and_keeps_the_part_file(tmp_path: P
     assert "OSError: [Errno 27] File too large" in run.stderr  # its traceback, for the person debugging
     assert part_path(path).exists() and not path.exists()
     assert part_path(path).stat().st_size <= FILE_SIZE_LIMIT
-    recovered = Recording.open(recover(part_path(path)).path)  # what was flushed is still evidence
-    assert recovered.provenance["seed"] == PROVENANCE["seed"]
+    with pytest.raises(NothingRecoveredError):  # the limit fell inside the first chunk: no message
+        recover(part_path(path))
+    assert part_path(path).exists() and not recovered_path(part_path(path)).exists()
 
 
 def test_an_unfinished_file_reads_like_its_recovered_copy(tmp_path: Path) -> None:
     """``Recording.open_flushed`` (how the runner judges the budgets before the file is finished) sees
     exactly what ``recover`` would restore, at any cut point, without copying; cut before the first
-    chunk (the contract's channels) it is refused by name, where ``recover`` adds them back empty."""
+    chunk (the contract's channels) it is refused by name, and ``recover`` recovers nothing."""
     full = tmp_path / "full.mcap"
     with Recorder(full, PROVENANCE, virtual_clock()) as rec:
         rec.scenario("seed = 1\n")
@@ -341,14 +345,20 @@ def test_an_unfinished_file_reads_like_its_recovered_copy(tmp_path: Path) -> Non
     for index, cut in enumerate(sorted(int(c) for c in rng.integers(200, len(data) - 1, size=6))):
         part = tmp_path / f"cut{index}.mcap.part"
         part.write_bytes(data[:cut])
-        copy = Recording.open(recover(part).path)
         try:
             flushed = Recording.open_flushed(part)
         except RecordingError as error:
             assert "missing (every recording has this channel)" in str(error)
-            assert copy.agents() == []
+            with pytest.raises(NothingRecoveredError):
+                recover(part)
             seen.append(0)
             continue
+        if flushed.message_count == 0:
+            with pytest.raises(NothingRecoveredError):
+                recover(part)
+            seen.append(0)
+            continue
+        copy = Recording.open(recover(part).path)
         count = len(flushed.truth("0x26")[0]) if flushed.agents() else 0
         assert count == (len(copy.truth("0x26")[0]) if copy.agents() else 0)
         if count:

@@ -317,7 +317,7 @@ def test_path_and_clock_are_checked(tmp_path: Path) -> None:
 def test_existing_recording_is_not_overwritten(tmp_path: Path, every_topic: Path) -> None:
     target = tmp_path / "every.mcap"
     target.write_bytes(every_topic.read_bytes())
-    with pytest.raises(FileExistsError, match="already exists"):
+    with pytest.raises(FileExistsError, match="a finished recording of that name exists"):
         Recorder(target, PROVENANCE, virtual_clock())
     with Recorder(target, PROVENANCE, virtual_clock(), overwrite=True) as rec:
         rec.event(0, "bench", "second run")
