@@ -2,7 +2,7 @@
 """``build_report(recording, out_dir)``: the figures and the markdown report of one recording.
 
 Writes ``trajectories.png``, ``rse.png``, ``rates.png`` (when the DUT logged its rates) and
-``report.md`` (provenance, the RMSE per drone and interval, the budget table re-evaluated with the
+``report.md`` (provenance, how the run ended with its ERROR events, the RMSE per drone and interval, the budget table re-evaluated with the
 current budgets, and the results recorded during the run, if any). Leaders/followers and the anchors
 come from the scenario file attached to the recording (its formation and anchor layout fixtures);
 without them the report still has every number, only ungrouped and without anchors.
@@ -157,6 +157,9 @@ def _markdown(recording: Recording, title: str, axes: str, rows: Sequence[tables
         f"# HIL report: {title}",
         "",
         tables.provenance_markdown(recording.provenance),
+        "",
+        f"**{recording.completion.describe()}**",
+        *(f"- {e.level} at t = {e.t_s:.3f} s ({e.name}): {e.message}" for e in recording.completion.errors),
         "",
         *(f"![{Path(name).stem}]({name})" for name in images),
         "",
