@@ -25,7 +25,7 @@ from hil.recording.mcapfile import RecordingExistsError
 from hil.recording.recover import NothingRecoveredError, recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
-from hil.runner import RunOptions, judged_runs, prepare, run_scenario, summary
+from hil.runner import RunOptions, judged_runs, prepare, recording_path, run_scenario, summary
 
 PROGRESS_PERIOD_S = 5.0
 """Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
@@ -60,11 +60,18 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(run_world_only(load_scenario(args.scenario, variant), args.seed, progress))
         return 0
     budget_dir = Path(args.budget_dir)
-    for variant in variants:  # every input is checked before the first run starts
-        prepare(args.scenario, variant, budget_dir)
-    install_sigterm_handler()
     options = RunOptions(dut=args.dut, record_dir=Path(args.record_dir), seed=args.seed,
-                         budget_dir=budget_dir, report=not args.no_report, progress=progress)
+                         budget_dir=budget_dir, report=not args.no_report, progress=progress,
+                         overwrite=args.overwrite)
+    try:
+        for variant in variants:  # every input is checked before the first run starts
+            scenario, _, _ = prepare(args.scenario, variant, budget_dir)
+            recording_path(scenario.name, scenario.variant, options)
+    except RecordingExistsError as error:
+        hint = "; pass --overwrite to replace it" if error.finished else ""
+        print(f"hil run: {error}{hint}", file=sys.stderr)
+        return 2
+    install_sigterm_handler()
     worst = 0
     for variant in variants:
         result = run_scenario(args.scenario, variant, options)
@@ -92,7 +99,8 @@ def _cmd_record(args: argparse.Namespace) -> int:
     for name, variant in runs:
         prepare(name, variant, DEFAULT_BUDGET_DIR)
     install_sigterm_handler()
-    options = RunOptions(dut=args.dut, record_dir=work, report=False, progress=progress)
+    # --work holds the full recordings only until they are trimmed: each `make record` replaces them
+    options = RunOptions(dut=args.dut, record_dir=work, report=False, progress=progress, overwrite=True)
     out.mkdir(parents=True, exist_ok=True)
     worst = 0
     for name, variant in runs:
@@ -193,6 +201,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--record-dir", default="out/recordings", help="recordings directory")
     run.add_argument("--budget-dir", default=str(DEFAULT_BUDGET_DIR), help="budget TOML directory")
     run.add_argument("--no-report", action="store_true", help="do not write the plots and tables")
+    run.add_argument("--overwrite", action="store_true", help="replace finished recordings of the same name")
     run.set_defaults(func=_cmd_run)
 
     record = sub.add_parser("record", help="run the scenarios on a DUT (default SITL), trim the recordings")

@@ -2,7 +2,9 @@
 """The bench's pytest plugin (loaded by the root ``conftest.py``).
 
 Options: ``--dut`` (``sitl`` by default, any kind of :mod:`hil.dut.registry`: a cflib URI,
-``replay:<file.mcap>``, ``none``), ``--record-dir`` (``out/recordings``), ``--seed`` (override
+``replay:<file.mcap>``, ``none``), ``--record-dir`` (``out/recordings``; a finished recording there
+is never replaced: a run whose name is taken records to ``<run>-2.mcap``, ``<run>-3.mcap``, … and
+the test's ``recording`` property says which, unless ``--overwrite`` asks to replace it), ``--seed`` (override
 every scenario's seed), ``--hil-report`` (each live run's report beside its recording),
 ``--scenario`` (only that scenario's runs in the scenario tests, ``make hil TEST=<name>``).
 
@@ -47,6 +49,8 @@ def pytest_addoption(parser: pytest.Parser) -> None:
     group = parser.getgroup("hil", "HIL bench")
     group.addoption("--dut", default="sitl", help="sitl (default), a cflib URI, replay:<file.mcap> or none")
     group.addoption("--record-dir", default="out/recordings", help="where live runs are recorded")
+    group.addoption("--overwrite", action="store_true",
+                    help="replace finished recordings in --record-dir (default: record to <run>-N.mcap)")
     group.addoption("--seed", type=int, default=None, help="override every scenario's seed")
     group.addoption("--hil-report", action="store_true",
                     help="write each live run's report (PNG plots, RMSE tables) next to its recording")
@@ -136,6 +140,8 @@ class Bench:
     record_dir: Path
     seed: int | None
     report: bool
+    overwrite: bool
+    """Replace finished recordings of the same name (else record to the next free ``<run>-N.mcap``)."""
     properties: list[tuple[str, object]]
     """The test's ``user_properties`` (in JUnit with junit_family = legacy / xunit1)."""
     judged: list[tuple[str, list[BudgetResult]]]
@@ -144,8 +150,9 @@ class Bench:
         """Run a scenario variant live (skips if the DUT runs no firmware); fails on a lost link."""
         if "live" not in self.kind.features:
             pytest.skip(f"--dut {self.spec} runs no firmware: a live scenario needs sitl or a cflib URI")
-        result = run_scenario(scenario, variant, RunOptions(dut=self.spec, record_dir=self.record_dir,
-                                                            seed=self.seed, report=self.report))
+        options = RunOptions(dut=self.spec, record_dir=self.record_dir, seed=self.seed, report=self.report,
+                             overwrite=self.overwrite, numbered=not self.overwrite)
+        result = run_scenario(scenario, variant, options)
         self.properties += [("recording", str(result.path)),
                             ("real_time_factor", f"{result.real_time_factor:.2f}"),
                             ("recorder_host_s", f"{result.recorder_s:.3f}")]
@@ -188,4 +195,4 @@ def hil_bench(pytestconfig: pytest.Config, request: pytest.FixtureRequest) -> Be
     spec = pytestconfig.getoption("--dut")
     return Bench(spec, resolve(spec), Path(pytestconfig.getoption("--record-dir")),
                  pytestconfig.getoption("--seed"), pytestconfig.getoption("--hil-report"),
-                 request.node.user_properties, judged)
+                 pytestconfig.getoption("--overwrite"), request.node.user_properties, judged)

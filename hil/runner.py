@@ -27,6 +27,7 @@ import copy
 import dataclasses
 import datetime
 import importlib.metadata
+import itertools
 import math
 import threading
 import time
@@ -47,7 +48,7 @@ from hil.link import frames as lf
 from hil.link.formation_table import encode_table
 from hil.plant import Plant
 from hil.recording import Recorder, Recording, RunClock
-from hil.recording.mcapfile import part_path
+from hil.recording.mcapfile import check_free, part_path
 from hil.recording.schema import RUN_COMPLETED
 from hil.recording.writer import RecorderError, end_reason
 from hil.report.build import build_report
@@ -84,6 +85,10 @@ class RunOptions:
     """Log blocks started besides LOG_BLOCKS (same form; each fits one CRTP log packet, 26 bytes)."""
     duration_s: float | None = None
     """Virtual seconds to run instead of the scenario's duration_s (no scenario event may lie beyond)."""
+    overwrite: bool = False
+    """Replace a finished recording of the same name (never a ``.part``: a live run's or a crash's)."""
+    numbered: bool = False
+    """Record to the first free name of ``<run>.mcap``, ``<run>-2.mcap``, … instead (nothing replaced)."""
 
 
 @dataclass
@@ -145,6 +150,22 @@ def run_label(scenario: str, variant: str | None) -> str:
 def recording_name(scenario: str, variant: str | None) -> str:
     """The recording's file name without ``.mcap``: ``<scenario>`` or ``<scenario>_<variant>``."""
     return scenario + (f"_{variant}" if variant else "")
+
+
+def recording_path(scenario: str, variant: str | None, options: RunOptions) -> Path:
+    """Where the run of ``scenario``/``variant`` is recorded in ``options.record_dir``: ``<run>.mcap``,
+    refused (RecordingExistsError) when a finished recording is there and not ``options.overwrite``,
+    or a ``.part`` is (a live run's, or a crashed run's evidence); with ``options.numbered``, the
+    first free one of ``<run>.mcap``, ``<run>-2.mcap``, …"""
+    base = recording_name(scenario, variant)
+    if options.numbered:
+        for n in itertools.count(1):
+            path = options.record_dir / (f"{base}.mcap" if n == 1 else f"{base}-{n}.mcap")
+            if not path.exists() and not part_path(path).exists():
+                return path
+    path = options.record_dir / f"{base}.mcap"
+    check_free(path, overwrite=options.overwrite)
+    return path
 
 
 def _log_blocks(options: RunOptions) -> LogBlocks:
@@ -385,14 +406,14 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
     need = capacity.needed(scenario, kind.link, options.window_s if lockstep else None, log_hz, dut_tx_hz)
     capacity.check(need)
     options.record_dir.mkdir(parents=True, exist_ok=True)
-    path = options.record_dir / f"{recording_name(scenario.name, scenario.variant)}.mcap"
+    path = recording_path(scenario.name, scenario.variant, options)
     failure: str | None = None
     results: list[BudgetResult] = []
     started = time.perf_counter()
     setup = DutSetup(scenario.dut.radio_id, seed, options.record_dir / ".cflib-cache")
     with kind.open(options.dut, setup) as dut:
         clock = RunClock.start("virtual" if lockstep else "host")
-        with Recorder(path, _provenance(scenario, seed, dut), clock, overwrite=True) as recorder:
+        with Recorder(path, _provenance(scenario, seed, dut), clock, overwrite=options.overwrite) as recorder:
             rec = _Recording(recorder)
             recorder.formation(_targets(scenario))
             recorder.scenario(Path(scenario.path).read_text(encoding="utf-8"))
@@ -446,4 +467,4 @@ def summary(result: RunResult) -> str:
 
 
 __all__ = ["LOG_BLOCKS", "SCENARIO_DIR", "WINDOW_S", "RunOptions", "RunResult", "judged_runs", "prepare",
-           "recording_name", "run_label", "run_scenario", "summary"]
+           "recording_name", "recording_path", "run_label", "run_scenario", "summary"]
