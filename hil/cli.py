@@ -65,7 +65,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                          overwrite=args.overwrite)
     try:
         for variant in variants:  # every input is checked before the first run starts
-            scenario, _, _ = prepare(args.scenario, variant, budget_dir)
+            scenario, _, _ = prepare(args.scenario, variant, budget_dir, args.seed)
             recording_path(scenario.name, scenario.variant, options)
     except RecordingExistsError as error:
         hint = "; pass --overwrite to replace it" if error.finished else ""

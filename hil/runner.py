@@ -39,7 +39,7 @@ from emulator.errors import FixtureError
 from emulator.scenario import Scenario, load_scenario
 from emulator.world import World, WorldStats
 from hil.budgets.evaluate import BudgetResult, evaluate, record_results
-from hil.budgets.spec import DEFAULT_BUDGET_DIR, Budget, applicable, load_budget_dir
+from hil.budgets.spec import DEFAULT_BUDGET_DIR, DEFAULT_SCENARIO_DIR, Budget, applicable, load_budget_dir
 from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutLinkLostError, DutSetup, LogBlocks
 from hil.dut.registry import live_kind
@@ -124,8 +124,11 @@ class RunResult:
         return failure_lines(self.results)
 
 
-SCENARIO_DIR = DEFAULT_BUDGET_DIR.parent / "scenarios"
+SCENARIO_DIR = DEFAULT_SCENARIO_DIR
 """The repository's scenarios (fixtures/scenarios)."""
+SEED_MAX = 2**32 - 1
+"""Largest seed a run takes: cf-sitl's ``--seed`` is an integer in 0..0xFFFFFFFF (firmware/sitl/main.c
+parse_args), checked before anything starts so that a run never fails inside cf-sitl."""
 
 
 def judged_runs(budget_dir: Path = DEFAULT_BUDGET_DIR) -> dict[str, list[str | None]]:
@@ -187,9 +190,15 @@ def _with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
     return dataclasses.replace(scenario, duration_s=duration_s)
 
 
-def prepare(name: str, variant: str | None, budget_dir: Path) -> tuple[Scenario, tuple[Budget, ...], bytes]:
-    """Load and check every input of a run (FixtureError / TableError name file and field)."""
+def prepare(name: str, variant: str | None, budget_dir: Path,
+            seed: int | None = None) -> tuple[Scenario, tuple[Budget, ...], bytes]:
+    """Load and check every input of a run (FixtureError / TableError name file and field), the seed
+    (``seed``, else the scenario's) within 0..SEED_MAX."""
     scenario = load_scenario(name, variant)
+    chosen = scenario.seed if seed is None else seed
+    if not 0 <= chosen <= SEED_MAX:
+        where = ("command line", "--seed") if seed is not None else (scenario.path, "seed")
+        raise FixtureError(*where, f"{chosen} is outside 0..{SEED_MAX} (cf-sitl's --seed range)")
     budgets = applicable(load_budget_dir(budget_dir), scenario.name, scenario.variant or "base")
     return scenario, budgets, encode_table(scenario.formation)
 
@@ -395,7 +404,7 @@ def _judge(rec: _Recording, budgets: Sequence[Budget], t_ns: int) -> list[Budget
 
 def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResult:
     """Run one variant of a scenario through the live DUT of ``options.dut``."""
-    scenario, budgets, blob = prepare(name, variant, options.budget_dir)
+    scenario, budgets, blob = prepare(name, variant, options.budget_dir, options.seed)
     scenario = _with_duration(scenario, options.duration_s)
     kind = live_kind(options.dut)
     blocks = _log_blocks(options)
@@ -461,6 +470,9 @@ def summary(result: RunResult) -> str:
     lines += [f"  link problem: {p}" for p in result.problems]
     if result.failure:
         lines.append(f"  FAILED: {result.failure}")
+    elif not result.results:
+        lines.append(f"  no budget applies to {result.label}: nothing was judged (budgets are in "
+                     "fixtures/budgets/*.toml)")
     if result.results:
         lines.append(format_table(result.results))
     return "\n".join(lines)

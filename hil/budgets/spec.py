@@ -11,7 +11,8 @@ A budget file is an array of ``[[budget]]`` tables::
     window = { from_s = 0.0, to_s = 50.0 }     # optional; or window = "after_convergence"
     params = { threshold_m = 0.10, axes = "xy" }   # optional, per metric (METRICS[metric].params)
     min_samples = 50                           # optional, overrides the metric's default
-    applies_to = { scenario = "afc_converge" } # scenario: name, list of names or "*"; optional variant(s)
+    applies_to = { scenario = "afc_converge" } # scenario: name, list of names or "*"; optional variant(s);
+                                               # each must name a scenario of fixtures/scenarios (and a variant of it)
     rationale = "why this limit"
     source = "where the number comes from"
 
@@ -20,19 +21,26 @@ Every problem is a :class:`emulator.errors.FixtureError` naming the file and the
 
 from __future__ import annotations
 
+import difflib
 import fnmatch
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import cache
 from pathlib import Path
 from typing import Any, Literal
 
 from emulator.errors import FixtureError
 from emulator.fixture import check_keys, integer, number, text
+from emulator.scenario import load_scenario
 from hil.budgets.metrics import AXES
 
 DEFAULT_BUDGET_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "budgets"
 """The repository's budget files (fixtures/budgets)."""
+DEFAULT_SCENARIO_DIR = DEFAULT_BUDGET_DIR.parent / "scenarios"
+"""The scenarios budget names resolve against (fixtures/scenarios)."""
+BASE = "base"
+"""The variant name of a scenario without variants (``provenance.variant``)."""
 
 Comparator = Literal["<=", ">="]
 ClockKind = Literal["dut", "bench"]
@@ -148,13 +156,33 @@ class Budget:
         return value <= self.limit if self.comparator == "<=" else value >= self.limit
 
 
+Runs = Mapping[str, Mapping[str, float]]
+"""Every scenario a budget may name: its variants (``BASE`` for none) and their duration_s."""
+
+
+@cache
+def _runs_of(scenario_dir: Path) -> dict[str, dict[str, float]]:
+    runs: dict[str, dict[str, float]] = {}
+    for path in sorted(scenario_dir.glob("*.toml")):
+        base = load_scenario(path)
+        runs[base.name] = {v: load_scenario(path, v).duration_s for v in base.variants} or {BASE: base.duration_s}
+    return runs
+
+
+def scenario_runs(scenario_dir: str | Path = DEFAULT_SCENARIO_DIR) -> Runs:
+    """The scenarios of ``scenario_dir`` with the duration of each variant (loaded once per directory)."""
+    return _runs_of(Path(scenario_dir).resolve())
+
+
 _REQUIRED_KEYS = ("name", "metric", "limit", "comparator", "applies_to", "rationale", "source")
 _OPTIONAL_KEYS = ("window", "params", "min_samples")
 
 
-def load_budgets(path: str | Path) -> tuple[Budget, ...]:
-    """Load and validate one budget file."""
+def load_budgets(path: str | Path, scenario_dir: str | Path = DEFAULT_SCENARIO_DIR) -> tuple[Budget, ...]:
+    """Load and validate one budget file; the scenario and variant names of ``applies_to`` must name
+    scenarios of ``scenario_dir`` (and a window must start within each run it applies to)."""
     where = str(path)
+    runs = scenario_runs(scenario_dir)
     try:
         with open(path, "rb") as f:
             doc = tomllib.load(f)
@@ -168,17 +196,18 @@ def load_budgets(path: str | Path) -> tuple[Budget, ...]:
     tables = doc.get("budget")
     if not isinstance(tables, list) or not tables:
         raise FixtureError(where, "budget", "needs at least one [[budget]] table")
-    budgets = tuple(_budget(where, f"budget[{i}]", t) for i, t in enumerate(tables))
+    budgets = tuple(_budget(where, f"budget[{i}]", t, runs) for i, t in enumerate(tables))
     _check_unique(budgets)
     return budgets
 
 
-def load_budget_dir(directory: str | Path = DEFAULT_BUDGET_DIR) -> tuple[Budget, ...]:
+def load_budget_dir(directory: str | Path = DEFAULT_BUDGET_DIR,
+                    scenario_dir: str | Path = DEFAULT_SCENARIO_DIR) -> tuple[Budget, ...]:
     """Load every ``*.toml`` of a directory (sorted by file name); names must be unique over all."""
     files = sorted(Path(directory).glob("*.toml"))
     if not files:
         raise FixtureError(str(directory), "directory", "has no *.toml budget files")
-    budgets = tuple(b for f in files for b in load_budgets(f))
+    budgets = tuple(b for f in files for b in load_budgets(f, scenario_dir))
     _check_unique(budgets)
     return budgets
 
@@ -197,7 +226,7 @@ def _check_unique(budgets: Sequence[Budget]) -> None:
         seen[budget.name] = budget.path
 
 
-def _budget(path: str, at: str, table: object) -> Budget:
+def _budget(path: str, at: str, table: object, runs: Runs) -> Budget:
     if not isinstance(table, dict):
         raise FixtureError(path, at, "must be a table")
     check_keys(table, path, at, required=_REQUIRED_KEYS, optional=_OPTIONAL_KEYS)
@@ -210,16 +239,24 @@ def _budget(path: str, at: str, table: object) -> Budget:
     if comparator not in ("<=", ">="):
         raise FixtureError(path, f"{at}.comparator", f'must be "<=" or ">=", got {comparator!r}')
     spec = METRICS[metric]
+    applies_to = _applies_to(path, f"{at}.applies_to", table["applies_to"], runs)
+    window = _window(path, f"{at}.window", table.get("window"), spec)
+    if window.from_s is not None:
+        for scenario, variants in runs.items():
+            for variant, duration_s in variants.items():
+                if applies_to.matches(scenario, variant) and window.from_s >= duration_s:
+                    raise FixtureError(path, f"{at}.window.from_s", f"{window.from_s:g} s is not within the "
+                                       f"{duration_s:g} s of {scenario}/{variant}: nothing would be judged")
     return Budget(
         name=name,
         metric=metric,
         limit=number(table["limit"], path, f"{at}.limit"),
         comparator=comparator,
-        applies_to=_applies_to(path, f"{at}.applies_to", table["applies_to"]),
+        applies_to=applies_to,
         rationale=_text(path, f"{at}.rationale", table["rationale"]),
         source=_text(path, f"{at}.source", table["source"]),
         path=path,
-        window=_window(path, f"{at}.window", table.get("window"), spec),
+        window=window,
         params=_params(path, f"{at}.params", table.get("params", {}), spec),
         min_samples=_min_samples(path, f"{at}.min_samples", table.get("min_samples")),
     )
@@ -236,12 +273,34 @@ def _patterns(path: str, at: str, value: object) -> tuple[str, ...]:
     return tuple(_text(path, f"{at}[{i}]", item) for i, item in enumerate(items))
 
 
-def _applies_to(path: str, at: str, value: object) -> AppliesTo:
+def _applies_to(path: str, at: str, value: object, runs: Runs) -> AppliesTo:
+    """The scenario and variant patterns; each must name at least one scenario (and variant of one)."""
     if not isinstance(value, dict):
         raise FixtureError(path, at, "must be a table with scenario and optional variant")
     check_keys(value, path, at, required=("scenario",), optional=("variant",))
+    scenarios = _patterns(path, f"{at}.scenario", value["scenario"])
+    matched: list[str] = []
+    for i, pattern in enumerate(scenarios):
+        found = fnmatch.filter(runs, pattern)
+        if not found:
+            where = f"{at}.scenario" if isinstance(value["scenario"], str) else f"{at}.scenario[{i}]"
+            raise FixtureError(path, where, f"{pattern!r} names no scenario{_did_you_mean(pattern, runs)}")
+        matched += found
     variants = _patterns(path, f"{at}.variant", value["variant"]) if "variant" in value else None
-    return AppliesTo(_patterns(path, f"{at}.scenario", value["scenario"]), variants)
+    known = sorted({v for name in matched for v in runs[name]})
+    for i, pattern in enumerate(variants or ()):
+        if not fnmatch.filter(known, pattern):
+            where = f"{at}.variant" if isinstance(value["variant"], str) else f"{at}.variant[{i}]"
+            raise FixtureError(path, where, f"{pattern!r} names no variant of {', '.join(matched)}"
+                               f"{_did_you_mean(pattern, known)}")
+    return AppliesTo(scenarios, variants)
+
+
+def _did_you_mean(name: str, known: Iterable[str]) -> str:
+    names = sorted(known)
+    close = difflib.get_close_matches(name, names, n=1)
+    hint = f": did you mean {close[0]!r}?" if close else ""
+    return f"{hint} (known: {', '.join(names)})"
 
 
 def _window(path: str, at: str, value: object, spec: MetricSpec) -> Window:
@@ -296,7 +355,10 @@ __all__ = [
     "Budget",
     "MetricSpec",
     "Window",
+    "BASE",
+    "DEFAULT_SCENARIO_DIR",
     "applicable",
     "load_budget_dir",
     "load_budgets",
+    "scenario_runs",
 ]
