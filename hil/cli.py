@@ -25,7 +25,7 @@ from hil.recording.mcapfile import RecordingExistsError
 from hil.recording.recover import NothingRecoveredError, recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
-from hil.runner import RunOptions, judged_runs, prepare, recording_path, run_scenario, summary
+from hil.runner import RunOptions, judged_runs, prepare, recording_name, recording_path, run_scenario, summary
 
 PROGRESS_PERIOD_S = 5.0
 """Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
@@ -74,7 +74,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     install_sigterm_handler()
     worst = 0
     for variant in variants:
-        result = run_scenario(args.scenario, variant, options)
+        try:
+            result = run_scenario(args.scenario, variant, options)
+        except KeyboardInterrupt:
+            scenario, _, _ = prepare(args.scenario, variant, budget_dir, args.seed)
+            path = options.record_dir / f"{recording_name(scenario.name, scenario.variant)}.mcap"
+            kept = (f"its recording {path} is finished with an ERROR event saying so" if path.exists()
+                    else "it had not started recording")
+            print(f"\nhil run: interrupted by Ctrl-C during {scenario.name}/{scenario.variant or 'base'}; "
+                  f"{kept}", file=sys.stderr)
+            return 130
         print(summary(result), flush=True)
         if result.failure or result.verdict_failures():
             worst = 1

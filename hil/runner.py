@@ -15,7 +15,10 @@ Order (nothing starts before every input is valid):
 5. the budgets judged on the recording (``/budgets``), the table printed, the report written.
 
 A DUT that stops answering ends the run with "DUT link lost at t = … s" and a finished, valid
-MCAP holding everything until then. Link problems (ACK counters or CRC off, ERROR frames, packets
+MCAP holding everything until then, with an ERROR event and a ``run`` record saying it did not
+complete (cflib's own warnings, tracebacks and all, become one note line each). Every run ends
+with the ``run`` record (CONTRACT.md), written before the budgets are judged; a finished recording
+of the same name is never replaced unless ``RunOptions.overwrite``. Link problems (ACK counters or CRC off, ERROR frames, packets
 the bench could not reassemble) are recorded as ``fell_behind`` health: the budgets then come out
 INCONCLUSIVE instead of a false PASS or FAIL.
 """
@@ -28,10 +31,11 @@ import dataclasses
 import datetime
 import importlib.metadata
 import itertools
+import logging
 import math
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -390,6 +394,38 @@ def _targets(scenario: Scenario) -> dict[str, list[float]]:
     return {scenario.agent_name(i): [float(v) for v in target] for i, target in enumerate(targets)}
 
 
+class _LibraryLog(logging.Handler):
+    """The DUT library's (cflib's) warnings during a run, one line each: its link-error warning
+    carries a whole traceback, which would otherwise reach stderr through logging's last resort."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.lines: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = record.getMessage()
+        except (TypeError, ValueError):  # a malformed format: its raw message
+            text = str(record.msg)
+        parts = [line.strip() for line in text.splitlines()
+                 if line.strip() and not line[0].isspace() and not line.startswith("Traceback")]
+        line = f"{record.name}: {': '.join(parts[:2])}"
+        if line not in self.lines:
+            self.lines.append(line)
+
+
+@contextlib.contextmanager
+def _library_log() -> Iterator[_LibraryLog]:
+    """Collect cflib's warnings in a ``_LibraryLog`` while the block runs."""
+    logger = logging.getLogger("cflib")
+    handler = _LibraryLog()
+    logger.addHandler(handler)
+    try:
+        yield handler
+    finally:
+        logger.removeHandler(handler)
+
+
 def _judge(rec: _Recording, budgets: Sequence[Budget], t_ns: int) -> list[BudgetResult]:
     """Judge the budgets on everything recorded so far (read from the flushed ``.part`` file) and
     write the results into the same recording."""
@@ -420,7 +456,7 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
     results: list[BudgetResult] = []
     started = time.perf_counter()
     setup = DutSetup(scenario.dut.radio_id, seed, options.record_dir / ".cflib-cache")
-    with kind.open(options.dut, setup) as dut:
+    with _library_log() as library, kind.open(options.dut, setup) as dut:
         clock = RunClock.start("virtual" if lockstep else "host")
         with Recorder(path, _provenance(scenario, seed, dut), clock, overwrite=options.overwrite) as recorder:
             rec = _Recording(recorder)
@@ -455,7 +491,7 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
                     closing.join()
     host_s = time.perf_counter() - started
     result = RunResult(scenario.name, scenario.variant, path, results, failure, loop.t_s, host_s,
-                       rec.host_s, recorder.stats.writer_cpu_s, loop.problems, loop.notes,
+                       rec.host_s, recorder.stats.writer_cpu_s, loop.problems, loop.notes + library.lines,
                        world_stats=copy.deepcopy(loop.world.stats))
     if options.report and failure is None:
         result.report = build_report(path, path.with_suffix(""), options.budget_dir)

@@ -59,13 +59,19 @@ def _descendants(pid: int) -> list[int]:
     return found
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT as a terminal's Ctrl-C delivers it (a shell that started the
+    tests in the background may have left it ignored)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _bench_at_five_seconds(tmp_path: Path) -> subprocess.Popen[str]:
     """`hil run afc_converge` in a process group of its own, once its progress reached t = 5 s."""
     hil = shutil.which("hil", path=str(Path(sys.executable).parent))
     assert hil is not None
     bench = subprocess.Popen([hil, "run", "afc_converge", "--dut", "sitl", "--record-dir", str(tmp_path),
                               "--no-report"], stderr=subprocess.PIPE, text=True, cwd=REPO,
-                             start_new_session=True)
+                             start_new_session=True, preexec_fn=_default_sigint)
     assert bench.stderr is not None
     for line in bench.stderr:
         if line.strip().startswith("t = 5 /"):
@@ -111,6 +117,49 @@ def test_bench_and_writer_killed_with_sigkill_leave_a_file_that_hil_recover_rest
     t, _ = recording.truth("0x33")
     assert t[-1] > 3.9  # flushed at each whole second of bench time: everything before 4 s survived
     assert any("recovered from a truncated file" in e.message for e in recording.events())
+
+
+@pytest.mark.sitl
+def test_ctrl_c_prints_one_line_and_finishes_the_recording_with_why(tmp_path: Path) -> None:
+    bench = _bench_at_five_seconds(tmp_path)
+    bench.send_signal(signal.SIGINT)
+    _, err = bench.communicate(timeout=60)
+    assert bench.returncode == 130
+    assert "Traceback" not in err and "KeyboardInterrupt" not in err, err
+    said = [line for line in err.splitlines() if line.startswith("hil run:")]
+    assert said == [f"hil run: interrupted by Ctrl-C during afc_converge/base; its recording "
+                    f"{tmp_path / 'afc_converge.mcap'} is finished with an ERROR event saying so"]
+    recording = Recording.open(tmp_path / "afc_converge.mcap")
+    errors = [e.message for e in recording.events() if e.level == "ERROR"]
+    assert errors == ["run ended by KeyboardInterrupt (Ctrl-C / SIGINT)"]
+    run = recording.metadata("run")
+    assert run["completed"] == "false" and run["end"] == errors[0] and float(run["covered_s"]) >= 5.0
+    assert recording.completion.failed
+
+
+KILL_SITL_AT_ONE_SECOND = """
+import sys
+from pathlib import Path
+from hil.runner import RunOptions, run_scenario, summary
+
+def kill(t_s, dut):
+    if t_s >= 1.0:
+        dut.kill()
+
+print(summary(run_scenario("afc_converge", None, RunOptions(record_dir=Path(sys.argv[1]), report=False,
+                                                             on_window=kill))))
+"""
+
+
+@pytest.mark.sitl
+def test_a_dying_dut_leaks_no_cflib_traceback(tmp_path: Path) -> None:
+    done = subprocess.run([sys.executable, "-c", KILL_SITL_AT_ONE_SECOND, str(tmp_path)], capture_output=True,
+                          text=True, cwd=REPO, timeout=300, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr and "Traceback" not in done.stdout, done.stderr
+    assert "FAILED: DUT link lost at t = 1.0" in done.stdout
+    notes = [line for line in done.stdout.splitlines() if line.startswith("  note: cflib")]
+    assert len(notes) == 1 and "\n" not in notes[0]
 
 
 def _is_sitl(pid: int) -> bool:
