@@ -18,7 +18,8 @@ A DUT that stops answering ends the run with "DUT link lost at t = … s" and a 
 MCAP holding everything until then, with an ERROR event and a ``run`` record saying it did not
 complete (cflib's own warnings, tracebacks and all, become one note line each). Every run ends
 with the ``run`` record (CONTRACT.md), written before the budgets are judged; a finished recording
-of the same name is never replaced unless ``RunOptions.overwrite``. Link problems (ACK counters or CRC off, ERROR frames, packets
+of the same name is never replaced unless ``RunOptions.overwrite``. Link problems (ACK counters or
+CRC off, ERROR frames, packets
 the bench could not reassemble) are recorded as ``fell_behind`` health: the budgets then come out
 INCONCLUSIVE instead of a false PASS or FAIL.
 """
@@ -477,7 +478,8 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
                 rec.put(recorder.event, _ns(loop.t_s), "bench", failure, "ERROR")
             except BaseException as error:  # Ctrl-C, SIGTERM, a bench error: the run record says so
                 with contextlib.suppress(RecorderError):
-                    recorder.run_end(covered_s=loop.t_s, duration_s=scenario.duration_s, end=end_reason(error))
+                    recorder.run_end(covered_s=loop.t_s, duration_s=scenario.duration_s,
+                                     end=end_reason(error))
                 raise
             rec.put(recorder.run_end, covered_s=loop.t_s, duration_s=scenario.duration_s,
                     end=failure or RUN_COMPLETED)

@@ -268,10 +268,8 @@ def judged_on_completion(result: BudgetResult, completion: Completion) -> Budget
     (crashed, recovered, older contract) is INCONCLUSIVE unless the budget FAILed anyway."""
     if completion.completed:
         return result
-    if completion.failed or result.verdict is Verdict.FAIL:
-        verdict = Verdict.FAIL
-    else:
-        verdict = Verdict.INCONCLUSIVE
+    failed = completion.failed or result.verdict is Verdict.FAIL
+    verdict = Verdict.FAIL if failed else Verdict.INCONCLUSIVE
     reason = completion.reason + (f"; {result.reason}" if result.reason else "")
     return dataclasses.replace(result, verdict=verdict, reason=reason)
 

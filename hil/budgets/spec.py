@@ -11,8 +11,8 @@ A budget file is an array of ``[[budget]]`` tables::
     window = { from_s = 0.0, to_s = 50.0 }     # optional; or window = "after_convergence"
     params = { threshold_m = 0.10, axes = "xy" }   # optional, per metric (METRICS[metric].params)
     min_samples = 50                           # optional, overrides the metric's default
-    applies_to = { scenario = "afc_converge" } # scenario: name, list of names or "*"; optional variant(s);
-                                               # each must name a scenario of fixtures/scenarios (and a variant of it)
+    applies_to = { scenario = "afc_converge" } # scenario: name, list of names or "*"; optional variant(s),
+                                               # each naming a scenario of fixtures/scenarios (a variant)
     rationale = "why this limit"
     source = "where the number comes from"
 
@@ -165,7 +165,8 @@ def _runs_of(scenario_dir: Path) -> dict[str, dict[str, float]]:
     runs: dict[str, dict[str, float]] = {}
     for path in sorted(scenario_dir.glob("*.toml")):
         base = load_scenario(path)
-        runs[base.name] = {v: load_scenario(path, v).duration_s for v in base.variants} or {BASE: base.duration_s}
+        variants = {v: load_scenario(path, v).duration_s for v in base.variants}
+        runs[base.name] = variants or {BASE: base.duration_s}
     return runs
 
 
@@ -348,15 +349,15 @@ def _min_samples(path: str, at: str, value: object) -> int | None:
 
 
 __all__ = [
+    "BASE",
     "DEFAULT_BUDGET_DIR",
+    "DEFAULT_SCENARIO_DIR",
     "METRICS",
     "PARAM_DEFAULTS",
     "AppliesTo",
     "Budget",
     "MetricSpec",
     "Window",
-    "BASE",
-    "DEFAULT_SCENARIO_DIR",
     "applicable",
     "load_budget_dir",
     "load_budgets",

@@ -125,7 +125,8 @@ class Completion:
 
     def describe(self) -> str:
         """One line: "run completed" or "run INCOMPLETE: <reason>", and what a trim cut."""
-        text = "run completed" if self.completed else f"run {'FAILED' if self.failed else 'INCOMPLETE'}: {self.reason}"
+        state = "FAILED" if self.failed else "INCOMPLETE"
+        text = "run completed" if self.completed else f"run {state}: {self.reason}"
         return f"{text} ({self.trimmed})" if self.trimmed else text
 
 
@@ -144,7 +145,8 @@ def completion(metadata: dict[str, dict[str, str]], version: str, events: list[E
     if run is None:
         recovery = metadata.get("recovery")
         if version == "1":
-            reasons.append("a contract version 1 recording has no run record: whether its run completed is unknown")
+            reasons.append("a contract version 1 recording has no run record: whether its run completed "
+                           "is unknown")
         elif recovery is not None:
             reasons.append(f"recovered from an unfinished file ({recovery.get('messages', '?')} messages, "
                            f"stopped by {recovery.get('stopped_by', '?')}): the run did not finish")
@@ -510,5 +512,6 @@ def _clock(path: Path, metadata: dict[str, dict[str, str]]) -> ClockInfo:
     return ClockInfo(wall0_ns, clock["domain"], clock.get("dut_offset_method", ""))
 
 
-__all__ = ["SETPOINT_DTYPE", "Budget", "ClockInfo", "Completion", "Event", "Frame", "HealthSample", "Recording",
+__all__ = ["SETPOINT_DTYPE", "Budget", "ClockInfo", "Completion", "Event", "Frame", "HealthSample",
+           "Recording",
            "RecordingError", "TopicTimes"]

@@ -364,7 +364,8 @@ class Recorder:
         ``completed`` is true only for a clean end that covered the whole duration. Written once,
         before the budgets are judged; a file closed on an exception without it gets one saying why the
         run did not complete, one closed without it has none (its completion is unknown).
-        An ``/events`` entry (one message, after the record) says the same: once it is flushed, so is the record."""
+        An ``/events`` entry (one message, after the record) says the same: once it is flushed, so is
+        the record."""
         if self._run_written:
             raise RecordInputError("run", "the run record is already written")
         covered = check_real("covered_s", covered_s, finite=True)

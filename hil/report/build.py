@@ -2,7 +2,8 @@
 """``build_report(recording, out_dir)``: the figures and the markdown report of one recording.
 
 Writes ``trajectories.png``, ``rse.png``, ``rates.png`` (when the DUT logged its rates) and
-``report.md`` (provenance, how the run ended with its ERROR events, the RMSE per drone and interval, the budget table re-evaluated with the
+``report.md`` (provenance, how the run ended with its ERROR events, the RMSE per drone and interval,
+the budget table re-evaluated with the
 current budgets, and the results recorded during the run, if any). Leaders/followers and the anchors
 come from the scenario file attached to the recording (its formation and anchor layout fixtures);
 without them the report still has every number, only ungrouped and without anchors.
@@ -103,7 +104,8 @@ def _content(run: Run, layout: Layout, axes: str, columns: Sequence[tables.Inter
         target = targets.get(agent)
         keep = in_window(t, settled.from_s, settled.to_s)
         content.tracks.append(plots.Track(label, xyz[:, :2], xyz[keep, :2],
-                                          None if target is None else (float(target[0]), float(target[1]))))
+                                          None if target is None else (float(target[0]), float(target[1])),
+                                          t[keep]))
         if target is not None:
             group = layout.roles.get(DeviceId.parse(agent).id, "Drones")
             content.rows.append(tables.formation_row(label, group, t, xyz, target, axes, columns))
@@ -115,7 +117,7 @@ def _content(run: Run, layout: Layout, axes: str, columns: Sequence[tables.Inter
         content.rows.append(tables.estimate_row(f"{dut} (DUT) estimate vs truth", t_est, est, t_truth, truth,
                                                 axes, columns))
         keep = in_window(t_est, settled.from_s, settled.to_s)
-        content.estimate = plots.Track(f"{dut} estimate", est[:, :2], est[keep, :2], None)
+        content.estimate = plots.Track(f"{dut} estimate", est[:, :2], est[keep, :2], None, t_est[keep])
     return content
 
 
@@ -134,7 +136,8 @@ def build_report(recording_path: str | Path, out_dir: str | Path,
     title = f"{recording.provenance['scenario']} / {recording.provenance['variant']}"
     written = [
         plots.plot_trajectories(out / "trajectories.png", content.tracks, content.estimate, layout.anchors,
-                                f"{title}: x-y trajectories\n95 % ellipses over {columns[-1].label}"),
+                                f"{title}: x-y trajectories\n95 % ellipses of the stationary parts of "
+                                f"{columns[-1].label}"),
         plots.plot_series(out / "rse.png", content.rse, "RSE (m)", f"{title}: RSE against A p + b",
                           (plots.EXPECTED_ERROR_M, "10 cm")),
     ]

@@ -12,7 +12,7 @@ from test_budgets_spec import GOOD, _write
 
 from emulator.errors import FixtureError
 from hil import cli
-from hil.budgets.spec import load_budgets
+from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budgets
 from hil.runner import SCENARIO_DIR, SEED_MAX, RunResult, prepare, summary
 
 RECORDINGS = Path(__file__).resolve().parents[2] / "recordings"
@@ -54,9 +54,9 @@ def test_a_seed_outside_cf_sitl_range_is_refused_before_anything_starts(
     text = (SCENARIO_DIR / "afc_converge.toml").read_text(encoding="utf-8")
     scenario.write_text(text.replace("seed = 4242", "seed = 5000000000"), encoding="utf-8")
     with pytest.raises(FixtureError) as caught:
-        prepare(str(scenario), None, cli.DEFAULT_BUDGET_DIR)
+        prepare(str(scenario), None, DEFAULT_BUDGET_DIR)
     assert caught.value.field == "seed" and f"outside 0..{SEED_MAX}" in caught.value.reason
-    prepare("afc_converge", None, cli.DEFAULT_BUDGET_DIR, SEED_MAX)
+    prepare("afc_converge", None, DEFAULT_BUDGET_DIR, SEED_MAX)
     assert cli.main(["run", "afc_converge", "--seed", str(SEED_MAX + 1), "--record-dir", str(tmp_path)]) == 2
     assert "--seed: 4294967296 is outside 0..4294967295" in capsys.readouterr().err
     assert not list(tmp_path.glob("*.mcap*"))

@@ -59,19 +59,19 @@ def _descendants(pid: int) -> list[int]:
     return found
 
 
-def _default_sigint() -> None:
-    """In the child before exec: SIGINT as a terminal's Ctrl-C delivers it (a shell that started the
-    tests in the background may have left it ignored)."""
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
-
-
 def _bench_at_five_seconds(tmp_path: Path) -> subprocess.Popen[str]:
     """`hil run afc_converge` in a process group of its own, once its progress reached t = 5 s."""
     hil = shutil.which("hil", path=str(Path(sys.executable).parent))
     assert hil is not None
-    bench = subprocess.Popen([hil, "run", "afc_converge", "--dut", "sitl", "--record-dir", str(tmp_path),
-                              "--no-report"], stderr=subprocess.PIPE, text=True, cwd=REPO,
-                             start_new_session=True, preexec_fn=_default_sigint)
+    # A shell that started the tests in the background may have left SIGINT ignored, and the bench
+    # would inherit that: with a handler here, the bench gets SIGINT as a terminal's Ctrl-C gives it.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        bench = subprocess.Popen([hil, "run", "afc_converge", "--dut", "sitl", "--record-dir", str(tmp_path),
+                                  "--no-report"], stderr=subprocess.PIPE, text=True, cwd=REPO,
+                                 start_new_session=True)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     assert bench.stderr is not None
     for line in bench.stderr:
         if line.strip().startswith("t = 5 /"):

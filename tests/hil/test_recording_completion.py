@@ -26,6 +26,7 @@ from hil.recording.trim import trim
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "budgets"
 SOURCE = FIXTURES / "pass_afc_converge.mcap"
 BUDGETS = load_budget_dir()
+COMPLETED = {"completed": "true", "covered_s": "60.0", "duration_s": "60.0", "end": "completed"}
 LOST = "DUT link lost at t = 46.300 s: cf-sitl exited with code -9"
 
 
@@ -89,8 +90,7 @@ def test_a_failed_run_fails_every_budget_and_shows_its_error(
 
 
 def test_an_error_event_alone_fails_the_run(tmp_path: Path) -> None:
-    path = derive(tmp_path / "error.mcap", run={"completed": "true", "covered_s": "60.0", "duration_s": "60.0",
-                                                "end": "completed"}, error_at_s=46.3)
+    path = derive(tmp_path / "error.mcap", run=COMPLETED, error_at_s=46.3)
     completion = Recording.open(path).completion
     assert not completion.completed and completion.failed and LOST in completion.reason
     assert Verdict.PASS not in {r.verdict for r in evaluate(Recording.open(path), BUDGETS)}
@@ -106,15 +106,15 @@ def test_a_crashed_run_without_run_record_is_inconclusive(
 
 def test_a_half_file_restored_by_recover_is_inconclusive(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    full = derive(tmp_path / "full.mcap", run={"completed": "true", "covered_s": "60.0", "duration_s": "60.0",
-                                               "end": "completed"}, chunk_messages=50)
+    full = derive(tmp_path / "full.mcap", run=COMPLETED, chunk_messages=50)
     part = tmp_path / "half.mcap.part"
     part.write_bytes(full.read_bytes()[: full.stat().st_size // 2])
     assert cli.main(["recover", str(part)]) == 0
     assert "recovered" in capsys.readouterr().out
     recovered = recover(part, tmp_path / "again.mcap")
     recording = Recording.open(recovered.path)
-    assert not recording.completion.completed and "recovered from an unfinished file" in recording.completion.reason
+    assert not recording.completion.completed
+    assert "recovered from an unfinished file" in recording.completion.reason
     assert cli.main(["budgets", str(recovered.path)]) == 1
     assert {r.verdict for r in evaluate(recording, BUDGETS)} <= {Verdict.INCONCLUSIVE, Verdict.FAIL}
 

@@ -11,12 +11,13 @@ import numpy as np
 import pytest
 from matplotlib import image
 
+from emulator.types import FloatArray
 from hil.budgets import metrics as m
 from hil.budgets.evaluate import evaluate
 from hil.budgets.spec import load_budget_dir
 from hil.recording.reader import Recording
 from hil.report.build import build_report
-from hil.report.plots import CHI2_2DOF_95, confidence_ellipse
+from hil.report.plots import CHI2_2DOF_95, confidence_ellipse, stationary_parts
 
 FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "budgets"
 
@@ -125,3 +126,38 @@ def test_confidence_ellipse_holds_95_percent_of_normal_points() -> None:
     area = 4 * CHI2_2DOF_95 * np.sqrt(np.linalg.det(cov))
     assert shape.width * shape.height == pytest.approx(area, rel=0.05)
     assert confidence_ellipse(points[:2]) is None
+
+
+def _track(velocity: tuple[float, float], seconds: float = 20.0,
+           seed: int = 7) -> tuple[FloatArray, FloatArray]:
+    """A 10 Hz x-y track moving at ``velocity`` m/s with 1 cm of position noise."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(0.0, seconds, 0.1)
+    xy = np.column_stack([t * velocity[0], t * velocity[1]]) + rng.normal(0.0, 0.01, (t.size, 2))
+    return t, xy
+
+
+def test_a_drifting_track_gets_no_ellipse_and_a_hovering_one_does() -> None:
+    drifting = stationary_parts(*_track((0.1, 0.02)))
+    assert drifting == []
+    t, xy = _track((0.0, 0.0))
+    (hover,) = stationary_parts(t, xy)
+    assert hover.from_s == 0.0 and hover.to_s == pytest.approx(19.9)
+    assert hover.shape.width < 0.1 and hover.shape.height < 0.1
+    assert hover.shape.centre == pytest.approx(tuple(xy.mean(axis=0)))
+
+
+def test_only_the_stationary_part_of_a_track_that_drifts_then_hovers_gets_an_ellipse() -> None:
+    t_drift, xy_drift = _track((0.1, 0.0), seconds=10.0)
+    t_hover, xy_hover = _track((0.0, 0.0), seconds=10.0, seed=8)
+    t = np.concatenate([t_drift, t_hover + 10.0])
+    xy = np.concatenate([xy_drift, xy_hover + np.array([1.0, 0.0])])
+    (part,) = stationary_parts(t, xy)
+    assert part.from_s >= 10.0 and part.to_s == pytest.approx(19.9)
+    assert part.shape.centre == pytest.approx((1.0, 0.0), abs=0.01)
+
+
+def test_a_sparse_hovering_track_still_gets_its_ellipse() -> None:
+    t, xy = _track((0.0, 0.0))
+    (part,) = stationary_parts(t[::10], xy[::10])  # 1 Hz: pieces of 2 s would hold 2 points
+    assert part.from_s == 0.0 and part.to_s == pytest.approx(19.0)
