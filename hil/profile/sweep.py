@@ -65,7 +65,7 @@ def _run_cell(cell: Cell, index: int, record_dir: Path, duration_s: float,
     snapshot = _WorldSnapshot(WARMUP_S)
     options = RunOptions(dut="sitl", record_dir=record_dir, report=False,
                          progress=_CellProgress(queue, index), on_world=snapshot,
-                         extra_log_blocks=LOG_BLOCKS, duration_s=WARMUP_S + duration_s)
+                         extra_log_blocks=LOG_BLOCKS, duration_s=WARMUP_S + duration_s, overwrite=True)
     result = run_scenario(SCENARIO, cell.variant, options)
     if result.failure or snapshot.stats is None or result.world_stats is None:
         raise ProfileError(f"{cell.variant}: {result.failure or 'the run ended before the warm-up'}")
