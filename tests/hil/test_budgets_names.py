@@ -13,8 +13,10 @@ from test_budgets_spec import GOOD, _write
 from emulator.errors import FixtureError
 from hil import cli
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budgets
-from hil.runner import SCENARIO_DIR, SEED_MAX, RunResult, prepare, summary
+from hil.runner import SCENARIO_DIR, RunResult, prepare, summary
 
+SEED_MAX = 2**32 - 1
+"""cf-sitl's --seed range (firmware/sitl/main.c), hil.runner.SEED_MAX."""
 RECORDINGS = Path(__file__).resolve().parents[2] / "recordings"
 
 
@@ -54,7 +56,7 @@ def test_a_seed_outside_cf_sitl_range_is_refused_before_anything_starts(
     text = (SCENARIO_DIR / "afc_converge.toml").read_text(encoding="utf-8")
     scenario.write_text(text.replace("seed = 4242", "seed = 5000000000"), encoding="utf-8")
     with pytest.raises(FixtureError) as caught:
-        prepare(str(scenario), None, DEFAULT_BUDGET_DIR)
+        prepare(str(scenario), None, DEFAULT_BUDGET_DIR)  # the scenario's seed
     assert caught.value.field == "seed" and f"outside 0..{SEED_MAX}" in caught.value.reason
     prepare("afc_converge", None, DEFAULT_BUDGET_DIR, SEED_MAX)
     assert cli.main(["run", "afc_converge", "--seed", str(SEED_MAX + 1), "--record-dir", str(tmp_path)]) == 2

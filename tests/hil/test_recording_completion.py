@@ -45,7 +45,7 @@ def derive(out: Path, *, run: Mapping[str, str] | None, error_at_s: float | None
         for metadata in reader.iter_metadata():
             if metadata.name == "provenance" and provenance is not None:
                 metadata.metadata.update(provenance)
-            if metadata.name != s.RUN:
+            if metadata.name != "run":
                 copier.metadata_record(metadata)
         for attachment in reader.iter_attachments():
             copier.attachment(attachment)
@@ -60,7 +60,7 @@ def derive(out: Path, *, run: Mapping[str, str] | None, error_at_s: float | None
         event.timestamp.FromNanoseconds(stamp)
         copier.out.message(copier.out.channel(s.EVENTS, s.LOG), stamp, stamp, event.SerializeToString())
     if run is not None:
-        copier.out.metadata(s.RUN, dict(run))
+        copier.out.metadata("run", dict(run))
     return copier.out.finish()
 
 
