@@ -113,7 +113,12 @@ def _cmd_record(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     worst = 0
     for name, variant in runs:
-        result = run_scenario(name, variant, options)
+        try:
+            result = run_scenario(name, variant, options)
+        except KeyboardInterrupt:
+            print(f"\nhil record: interrupted by Ctrl-C during {name}/{variant or 'base'}; {out} keeps the "
+                  "recordings trimmed before it", file=sys.stderr)
+            return 130
         print(summary(result), flush=True)
         if result.failure:
             worst = 1
