@@ -16,13 +16,14 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from emulator.types import FloatArray
 from hil.budgets import metrics as m
-from hil.budgets.spec import Budget, Window, applicable
+from hil.budgets.spec import Budget, Window, applicable, load_budget_dir, recorded_runs
 from hil.recording.reader import Completion, Recording
 from hil.recording.writer import Recorder
 
@@ -274,6 +275,21 @@ def judged_on_completion(result: BudgetResult, completion: Completion) -> Budget
     return dataclasses.replace(result, verdict=verdict, reason=reason)
 
 
+def budgets_for(recording: Recording, budget_dir: str | Path) -> tuple[Budget, ...]:
+    """The budget files of ``budget_dir``, their names resolved against fixtures/scenarios and the
+    recording's own scenario (e.g. an example's, run from its file)."""
+    prov = recording.provenance
+    run = recording.metadata("run") if "run" in recording.metadata_names() else {}
+    try:
+        duration_s = float(run.get("duration_s", ""))
+    except ValueError:
+        duration_s = recording.duration_s
+    attached = "scenario.toml" in recording.attachment_names()
+    toml = recording.attachment("scenario.toml").decode("utf-8", "replace") if attached else ""
+    known = recorded_runs(prov["scenario"], prov["variant"], toml, duration_s)
+    return load_budget_dir(budget_dir, also=known)
+
+
 def evaluate(recording: Recording, budgets: Iterable[Budget]) -> list[BudgetResult]:
     """Judge every budget that applies to the recording's scenario and variant, in the given order,
     on what the run's completion allows (``judged_on_completion``)."""
@@ -301,6 +317,7 @@ __all__ = [
     "MissingDataError",
     "Run",
     "Verdict",
+    "budgets_for",
     "evaluate",
     "evaluate_one",
     "judged_on_completion",

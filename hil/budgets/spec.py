@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import difflib
 import fnmatch
+import math
 import tomllib
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -32,7 +33,7 @@ from typing import Any, Literal
 
 from emulator.errors import FixtureError
 from emulator.fixture import check_keys, integer, number, text
-from emulator.scenario import load_scenario
+from emulator.scenario import Scenario, load_scenario
 from hil.budgets.metrics import AXES
 
 DEFAULT_BUDGET_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "budgets"
@@ -175,15 +176,49 @@ def scenario_runs(scenario_dir: str | Path = DEFAULT_SCENARIO_DIR) -> Runs:
     return _runs_of(Path(scenario_dir).resolve())
 
 
+def runs_of(source: str | Path, scenario: Scenario) -> Runs:
+    """One scenario with its variants, loaded from ``source`` (its name or path, e.g. a file outside
+    fixtures/scenarios that a run loaded)."""
+    variants = {v: load_scenario(source, v).duration_s for v in scenario.variants}
+    return {scenario.name: variants or {BASE: scenario.duration_s}}
+
+
+@cache
+def _beside(directory: Path) -> dict[str, Mapping[str, float]]:
+    """The scenario files of ``directory`` (files that do not load as a scenario are not scenarios)."""
+    runs: dict[str, Mapping[str, float]] = {}
+    if directory == DEFAULT_SCENARIO_DIR.parent.resolve():
+        return runs
+    for path in sorted(directory.glob("*.toml")):
+        try:
+            runs.update(runs_of(path, load_scenario(path)))
+        except FixtureError:
+            continue
+    return runs
+
+
+def recorded_runs(name: str, variant: str, scenario_toml: str, duration_s: float) -> Runs:
+    """The scenario of a recording: its ``variant`` lasted ``duration_s``; the other variants of its
+    attached ``scenario.toml`` are known by name (their windows are not checked)."""
+    try:
+        others = tomllib.loads(scenario_toml).get("variant", {})
+    except tomllib.TOMLDecodeError:
+        others = {}
+    names = [*others] if isinstance(others, dict) else []
+    return {name: {**dict.fromkeys(names, math.inf), variant: duration_s}}
+
+
 _REQUIRED_KEYS = ("name", "metric", "limit", "comparator", "applies_to", "rationale", "source")
 _OPTIONAL_KEYS = ("window", "params", "min_samples")
 
 
-def load_budgets(path: str | Path, scenario_dir: str | Path = DEFAULT_SCENARIO_DIR) -> tuple[Budget, ...]:
+def load_budgets(path: str | Path, scenario_dir: str | Path = DEFAULT_SCENARIO_DIR,
+                 also: Runs | None = None) -> tuple[Budget, ...]:
     """Load and validate one budget file; the scenario and variant names of ``applies_to`` must name
-    scenarios of ``scenario_dir`` (and a window must start within each run it applies to)."""
+    scenarios of ``scenario_dir`` or of ``also`` (the scenario a run or a recording brings along),
+    and a window must start within each run it applies to."""
     where = str(path)
-    runs = scenario_runs(scenario_dir)
+    runs = {**scenario_runs(scenario_dir), **(also or {})}
     try:
         with open(path, "rb") as f:
             doc = tomllib.load(f)
@@ -202,13 +237,19 @@ def load_budgets(path: str | Path, scenario_dir: str | Path = DEFAULT_SCENARIO_D
     return budgets
 
 
-def load_budget_dir(directory: str | Path = DEFAULT_BUDGET_DIR,
-                    scenario_dir: str | Path = DEFAULT_SCENARIO_DIR) -> tuple[Budget, ...]:
-    """Load every ``*.toml`` of a directory (sorted by file name); names must be unique over all."""
+def load_budget_dir(
+    directory: str | Path = DEFAULT_BUDGET_DIR,
+    scenario_dir: str | Path = DEFAULT_SCENARIO_DIR,
+    also: Runs | None = None,
+) -> tuple[Budget, ...]:
+    """Load every ``*.toml`` of a directory (sorted by file name); names must be unique over all.
+    Names resolve as for ``load_budgets``, and also against the scenario files beside the directory
+    (``<directory>/../*.toml``, as in examples/: a scenario and its ``budgets/``)."""
     files = sorted(Path(directory).glob("*.toml"))
     if not files:
         raise FixtureError(str(directory), "directory", "has no *.toml budget files")
-    budgets = tuple(b for f in files for b in load_budgets(f, scenario_dir))
+    known = {**_beside(Path(directory).resolve().parent), **(also or {})}
+    budgets = tuple(b for f in files for b in load_budgets(f, scenario_dir, known))
     _check_unique(budgets)
     return budgets
 
@@ -245,7 +286,7 @@ def _budget(path: str, at: str, table: object, runs: Runs) -> Budget:
     if window.from_s is not None:
         for scenario, variants in runs.items():
             for variant, duration_s in variants.items():
-                if applies_to.matches(scenario, variant) and window.from_s >= duration_s:
+                if applies_to.matches(scenario, variant) and window.from_s >= duration_s:  # inf: unknown
                     raise FixtureError(path, f"{at}.window.from_s", f"{window.from_s:g} s is not within the "
                                        f"{duration_s:g} s of {scenario}/{variant}: nothing would be judged")
     return Budget(
@@ -361,5 +402,7 @@ __all__ = [
     "applicable",
     "load_budget_dir",
     "load_budgets",
+    "recorded_runs",
+    "runs_of",
     "scenario_runs",
 ]

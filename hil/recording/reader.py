@@ -250,6 +250,9 @@ class Recording:
         )
         return found
 
+    def metadata_names(self) -> list[str]:
+        return sorted(self._metadata)
+
     def metadata(self, name: str) -> dict[str, str]:
         """A metadata record by name (e.g. "provenance", "clock", "formation", "dut_clock")."""
         if name not in self._metadata:

@@ -23,9 +23,9 @@ from emulator.device import DeviceId
 from emulator.errors import FixtureError
 from emulator.formation import load_formation
 from emulator.types import FloatArray
-from hil.budgets.evaluate import SIGNALS, BudgetResult, MissingDataError, Run, evaluate
+from hil.budgets.evaluate import SIGNALS, BudgetResult, MissingDataError, Run, budgets_for, evaluate
 from hil.budgets.metrics import as_xyz, in_window, rse
-from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budget_dir
+from hil.budgets.spec import DEFAULT_BUDGET_DIR
 from hil.budgets.table import format_value
 from hil.recording.reader import Recording, RecordingError
 from hil.report import plots, tables
@@ -127,7 +127,7 @@ def build_report(recording_path: str | Path, out_dir: str | Path,
     recording = Recording.open(recording_path)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    results = evaluate(recording, load_budget_dir(budget_dir))
+    results = evaluate(recording, budgets_for(recording, budget_dir))
     layout = scenario_layout(recording)
     planar = layout.d == 2 or any(np.isnan(t[2]) for t in _targets(recording).values())
     axes = "xy" if planar else "xyz"
