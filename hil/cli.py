@@ -17,6 +17,7 @@ from typing import Any
 
 from emulator.errors import FixtureError
 from emulator.scenario import load_scenario
+from hil.budgets.evaluate import budgets_for
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, applicable, load_budget_dir
 from hil.budgets.table import format_table
 from hil.dut.base import DutError
@@ -28,11 +29,21 @@ from hil.link.capacity import LinkCapacityError
 from hil.link.formation_table import TableError
 from hil.live import DEFAULT_HOST, DEFAULT_PORT, LivePublisher, is_loopback
 from hil.profile import MEASURE_S, PIL_SHIFT, WARMUP_S, ProfileError, ProfileOptions, run_profile
-from hil.recording import RecordingError, install_sigterm_handler
-from hil.recording.recover import recover
+from hil.recording import Recording, RecordingError, install_sigterm_handler
+from hil.recording.mcapfile import RecordingExistsError
+from hil.recording.recover import NothingRecoveredError, recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
-from hil.runner import SCENARIO_DIR, RunOptions, judged_runs, prepare, run_scenario, summary
+from hil.runner import (
+    SCENARIO_DIR,
+    RunOptions,
+    judged_runs,
+    prepare,
+    recording_name,
+    recording_path,
+    run_scenario,
+    summary,
+)
 
 PROGRESS_PERIOD_S = 5.0
 """Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
@@ -79,17 +90,34 @@ def _cmd_run(args: argparse.Namespace) -> int:
             print(f"live view: {live.stats.describe()}")
         return 0
     budget_dir = Path(args.budget_dir)
-    for variant in variants:  # every input is checked before the first run starts
-        prepare(args.scenario, variant, budget_dir)
+    checked = RunOptions(record_dir=Path(args.record_dir), overwrite=args.overwrite)
+    try:
+        for variant in variants:  # every input is checked before the first run starts
+            scenario, _, _ = prepare(args.scenario, variant, budget_dir, args.seed)
+            recording_path(scenario.name, scenario.variant, checked)
+    except RecordingExistsError as error:
+        hint = "; pass --overwrite to replace it" if error.finished else ""
+        print(f"hil run: {error}{hint}", file=sys.stderr)
+        return 2
     live = _live_view(args)
     install_sigterm_handler()
     options = RunOptions(dut=args.dut, record_dir=Path(args.record_dir), seed=args.seed,
                          budget_dir=budget_dir, report=not args.no_report, progress=progress,
-                         live=None if live is None else live.tap, sitl_binary=sitl_binary)
+                         live=None if live is None else live.tap, sitl_binary=sitl_binary,
+                         overwrite=args.overwrite)
     worst = 0
     with live or contextlib.nullcontext():
         for variant in variants:
-            result = run_scenario(args.scenario, variant, options)
+            try:
+                result = run_scenario(args.scenario, variant, options)
+            except KeyboardInterrupt:
+                scenario, _, _ = prepare(args.scenario, variant, budget_dir, args.seed)
+                path = options.record_dir / f"{recording_name(scenario.name, scenario.variant)}.mcap"
+                kept = (f"its recording {path} is finished with an ERROR event saying so" if path.exists()
+                        else "it had not started recording")
+                label = f"{scenario.name}/{scenario.variant or 'base'}"
+                print(f"\nhil run: interrupted by Ctrl-C during {label}; {kept}", file=sys.stderr)
+                return 130
             print(summary(result), flush=True)
             if result.failure or result.verdict_failures():
                 worst = 1
@@ -129,11 +157,17 @@ def _cmd_record(args: argparse.Namespace) -> int:
     for name, variant in runs:
         prepare(name, variant, DEFAULT_BUDGET_DIR)
     install_sigterm_handler()
-    options = RunOptions(dut=args.dut, record_dir=work, report=False, progress=progress)
+    # --work holds the full recordings only until they are trimmed: each `make record` replaces them
+    options = RunOptions(dut=args.dut, record_dir=work, report=False, progress=progress, overwrite=True)
     out.mkdir(parents=True, exist_ok=True)
     worst = 0
     for name, variant in runs:
-        result = run_scenario(name, variant, options)
+        try:
+            result = run_scenario(name, variant, options)
+        except KeyboardInterrupt:
+            print(f"\nhil record: interrupted by Ctrl-C during {name}/{variant or 'base'}; {out} keeps the "
+                  "recordings trimmed before it", file=sys.stderr)
+            return 130
         print(summary(result), flush=True)
         if result.failure:
             worst = 1
@@ -165,28 +199,54 @@ def _cmd_profile(args: argparse.Namespace) -> int:
     return 1 if result.failures else 0
 
 
+def _print_completion(recording: Recording) -> None:
+    """How the recorded run ended, and every ERROR event it logged, one line each."""
+    done = recording.completion
+    print(f"  {done.describe()}")
+    for event in done.errors:
+        print(f"  {event.level} at t = {event.t_s:.3f} s ({event.name}): {event.message}")
+
+
 def _cmd_budgets(args: argparse.Namespace) -> int:
-    budgets = load_budget_dir(args.budget_dir)
     worst = 0
     for path in args.recordings:
-        results = ReplayDut(Path(path)).judge(budgets)
+        replay = ReplayDut(Path(path))
+        results = replay.judge(budgets_for(replay.recording, args.budget_dir))
         print(f"{path}:")
+        _print_completion(replay.recording)
+        if not results:
+            prov = replay.recording.provenance
+            print(f"  no budget of {args.budget_dir} applies to {prov['scenario']}/{prov['variant']}: "
+                  "nothing was judged")
+            worst = 1
+            continue
         print(format_table(results))
-        if any(r.verdict != "PASS" for r in results):
+        if any(r.verdict != "PASS" for r in results) or not replay.recording.completion.completed:
             worst = 1
     return worst
 
 
 def _cmd_report(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path(args.recording).with_suffix("")
+    recording = Recording.open(args.recording)
+    print(f"{args.recording}:")
+    _print_completion(recording)
     for written in build_report(args.recording, out):
         print(written)
-    return 0
+    return 0 if recording.completion.completed else 1
 
 
 def _cmd_recover(args: argparse.Namespace) -> int:
-    report = recover(args.file, args.out, overwrite=args.overwrite)
-    print(report)
+    try:
+        report = recover(args.file, args.out, overwrite=args.overwrite)
+    except RecordingExistsError as error:
+        print(f"hil recover: {error}: pass --overwrite to replace it, or --out to write elsewhere",
+              file=sys.stderr)
+        return 2
+    except NothingRecoveredError as error:
+        print(f"hil recover: {error}", file=sys.stderr)
+        return 1
+    print(report.summary())
     return 0
 
 
@@ -263,6 +323,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--record-dir", default="out/recordings", help="recordings directory")
     run.add_argument("--budget-dir", default=str(DEFAULT_BUDGET_DIR), help="budget TOML directory")
     run.add_argument("--no-report", action="store_true", help="do not write the plots and tables")
+    run.add_argument("--overwrite", action="store_true", help="replace finished recordings of the same name")
     run.add_argument("--live", action="store_true",
                      help="stream the run to Foxglove (WebSocket) as it happens, with the recording's topics")
     run.add_argument("--live-host", default=DEFAULT_HOST,

@@ -15,21 +15,28 @@ Order (nothing starts before every input is valid):
 5. the budgets judged on the recording (``/budgets``), the table printed, the report written.
 
 A DUT that stops answering ends the run with "DUT link lost at t = … s" and a finished, valid
-MCAP holding everything until then. Link problems (ACK counters or CRC off, ERROR frames, packets
+MCAP holding everything until then, with an ERROR event and a ``run`` record saying it did not
+complete (cflib's own warnings, tracebacks and all, become one note line each). Every run ends
+with the ``run`` record (CONTRACT.md), written before the budgets are judged; a finished recording
+of the same name is never replaced unless ``RunOptions.overwrite``. Link problems (ACK counters or
+CRC off, ERROR frames, packets
 the bench could not reassemble) are recorded as ``fell_behind`` health: the budgets then come out
 INCONCLUSIVE instead of a false PASS or FAIL.
 """
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import datetime
 import importlib.metadata
+import itertools
+import logging
 import math
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -39,7 +46,14 @@ from emulator.neighbours import AgentEvent
 from emulator.scenario import Scenario, load_scenario
 from emulator.world import World, WorldStats
 from hil.budgets.evaluate import BudgetResult, evaluate, record_results
-from hil.budgets.spec import DEFAULT_BUDGET_DIR, Budget, applicable, load_budget_dir
+from hil.budgets.spec import (
+    DEFAULT_BUDGET_DIR,
+    DEFAULT_SCENARIO_DIR,
+    Budget,
+    applicable,
+    load_budget_dir,
+    runs_of,
+)
 from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
 from hil.dut.registry import live_kind
@@ -48,8 +62,9 @@ from hil.link import frames as lf
 from hil.link.formation_table import encode_table
 from hil.plant import Plant
 from hil.recording import Recorder, Recording, RunClock
-from hil.recording.mcapfile import part_path
-from hil.recording.writer import RecordTap
+from hil.recording.mcapfile import check_free, part_path
+from hil.recording.schema import RUN_COMPLETED
+from hil.recording.writer import RecorderError, RecordTap, end_reason
 from hil.report.build import build_report
 from hil.scheduler import LockstepScheduler, RealtimeScheduler, Window
 
@@ -84,6 +99,10 @@ class RunOptions:
     """Log blocks started besides LOG_BLOCKS (same form; each fits one CRTP log packet, 26 bytes)."""
     duration_s: float | None = None
     """Virtual seconds to run instead of the scenario's duration_s (no scenario event may lie beyond)."""
+    overwrite: bool = False
+    """Replace a finished recording of the same name (never a ``.part``: a live run's or a crash's)."""
+    numbered: bool = False
+    """Record to the first free name of ``<run>.mcap``, ``<run>-2.mcap``, … instead (nothing replaced)."""
     live: RecordTap | None = None
     """Also hand the recording's records to this tap as they are written (``hil.live.LivePublisher.tap``)."""
     sitl_binary: Path | None = None
@@ -123,8 +142,11 @@ class RunResult:
         return failure_lines(self.results)
 
 
-SCENARIO_DIR = DEFAULT_BUDGET_DIR.parent / "scenarios"
+SCENARIO_DIR = DEFAULT_SCENARIO_DIR
 """The repository's scenarios (fixtures/scenarios)."""
+SEED_MAX = 2**32 - 1
+"""Largest seed a run takes: cf-sitl's ``--seed`` is an integer in 0..0xFFFFFFFF (firmware/sitl/main.c
+parse_args), checked before anything starts so that a run never fails inside cf-sitl."""
 
 
 def judged_runs(budget_dir: Path = DEFAULT_BUDGET_DIR) -> dict[str, list[str | None]]:
@@ -151,6 +173,22 @@ def recording_name(scenario: str, variant: str | None) -> str:
     return scenario + (f"_{variant}" if variant else "")
 
 
+def recording_path(scenario: str, variant: str | None, options: RunOptions) -> Path:
+    """Where the run of ``scenario``/``variant`` is recorded in ``options.record_dir``: ``<run>.mcap``,
+    refused (RecordingExistsError) when a finished recording is there and not ``options.overwrite``,
+    or a ``.part`` is (a live run's, or a crashed run's evidence); with ``options.numbered``, the
+    first free one of ``<run>.mcap``, ``<run>-2.mcap``, …"""
+    base = recording_name(scenario, variant)
+    if options.numbered:
+        for n in itertools.count(1):
+            path = options.record_dir / (f"{base}.mcap" if n == 1 else f"{base}-{n}.mcap")
+            if not path.exists() and not part_path(path).exists():
+                return path
+    path = options.record_dir / f"{base}.mcap"
+    check_free(path, overwrite=options.overwrite)
+    return path
+
+
 def _log_blocks(options: RunOptions) -> LogBlocks:
     """LOG_BLOCKS and the options' extra blocks (a name may not be used twice)."""
     clash = sorted(set(LOG_BLOCKS) & set(options.extra_log_blocks))
@@ -170,10 +208,17 @@ def _with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
     return dataclasses.replace(scenario, duration_s=duration_s)
 
 
-def prepare(name: str, variant: str | None, budget_dir: Path) -> tuple[Scenario, tuple[Budget, ...], bytes]:
-    """Load and check every input of a run (FixtureError / TableError name file and field)."""
+def prepare(name: str, variant: str | None, budget_dir: Path,
+            seed: int | None = None) -> tuple[Scenario, tuple[Budget, ...], bytes]:
+    """Load and check every input of a run (FixtureError / TableError name file and field), the seed
+    (``seed``, else the scenario's) within 0..SEED_MAX."""
     scenario = load_scenario(name, variant)
-    budgets = applicable(load_budget_dir(budget_dir), scenario.name, scenario.variant or "base")
+    chosen = scenario.seed if seed is None else seed
+    if not 0 <= chosen <= SEED_MAX:
+        where = ("command line", "--seed") if seed is not None else (scenario.path, "seed")
+        raise FixtureError(*where, f"{chosen} is outside 0..{SEED_MAX} (cf-sitl's --seed range)")
+    known = load_budget_dir(budget_dir, also=runs_of(name, scenario))
+    budgets = applicable(known, scenario.name, scenario.variant or "base")
     return scenario, budgets, encode_table(scenario.formation)
 
 
@@ -374,6 +419,38 @@ def formation_targets(scenario: Scenario) -> dict[str, list[float]]:
     return {scenario.agent_name(i): [float(v) for v in target] for i, target in enumerate(targets)}
 
 
+class _LibraryLog(logging.Handler):
+    """The DUT library's (cflib's) warnings during a run, one line each: its link-error warning
+    carries a whole traceback, which would otherwise reach stderr through logging's last resort."""
+
+    def __init__(self) -> None:
+        super().__init__(logging.WARNING)
+        self.lines: list[str] = []
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            text = record.getMessage()
+        except (TypeError, ValueError):  # a malformed format: its raw message
+            text = str(record.msg)
+        parts = [line.strip() for line in text.splitlines()
+                 if line.strip() and not line[0].isspace() and not line.startswith("Traceback")]
+        line = f"{record.name}: {': '.join(parts[:2])}"
+        if line not in self.lines:
+            self.lines.append(line)
+
+
+@contextlib.contextmanager
+def _library_log() -> Iterator[_LibraryLog]:
+    """Collect cflib's warnings in a ``_LibraryLog`` while the block runs."""
+    logger = logging.getLogger("cflib")
+    handler = _LibraryLog()
+    logger.addHandler(handler)
+    try:
+        yield handler
+    finally:
+        logger.removeHandler(handler)
+
+
 def _judge(rec: _Recording, budgets: Sequence[Budget], t_ns: int) -> list[BudgetResult]:
     """Judge the budgets on everything recorded so far (read from the flushed ``.part`` file) and
     write the results into the same recording."""
@@ -388,7 +465,7 @@ def _judge(rec: _Recording, budgets: Sequence[Budget], t_ns: int) -> list[Budget
 
 def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResult:
     """Run one variant of a scenario through the live DUT of ``options.dut``."""
-    scenario, budgets, blob = prepare(name, variant, options.budget_dir)
+    scenario, budgets, blob = prepare(name, variant, options.budget_dir, options.seed)
     scenario = _with_duration(scenario, options.duration_s)
     kind = live_kind(options.dut)
     blocks = _log_blocks(options)
@@ -399,14 +476,14 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
     need = capacity.needed(scenario, kind.link, options.window_s if lockstep else None, log_hz, dut_tx_hz)
     capacity.check(need)
     options.record_dir.mkdir(parents=True, exist_ok=True)
-    path = options.record_dir / f"{recording_name(scenario.name, scenario.variant)}.mcap"
+    path = recording_path(scenario.name, scenario.variant, options)
     failure: str | None = None
     results: list[BudgetResult] = []
     started = time.perf_counter()
     setup = DutSetup(scenario.dut.radio_id, seed, options.record_dir / ".cflib-cache", options.sitl_binary)
-    with kind.open(options.dut, setup) as dut:
+    with _library_log() as library, kind.open(options.dut, setup) as dut:
         clock = RunClock.start("virtual" if lockstep else "host")
-        with Recorder(path, provenance(scenario, seed, dut.info), clock, overwrite=True,
+        with Recorder(path, provenance(scenario, seed, dut.info), clock, overwrite=options.overwrite,
                       tap=options.live) as recorder:
             rec = _Recording(recorder)
             recorder.formation(formation_targets(scenario))
@@ -424,6 +501,13 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
             except DutLinkLostError as lost:
                 failure = str(DutLinkLostError(max(lost.t_s, loop.t_s), lost.reason))
                 rec.put(recorder.event, _ns(loop.t_s), "bench", failure, "ERROR")
+            except BaseException as error:  # Ctrl-C, SIGTERM, a bench error: the run record says so
+                with contextlib.suppress(RecorderError):
+                    recorder.run_end(covered_s=loop.t_s, duration_s=scenario.duration_s,
+                                     end=end_reason(error))
+                raise
+            rec.put(recorder.run_end, covered_s=loop.t_s, duration_s=scenario.duration_s,
+                    end=failure or RUN_COMPLETED)
             if failure is None:
                 # cflib's link teardown idles on its threads' 1 s timeouts: judge the budgets meanwhile.
                 closing = threading.Thread(target=dut.close, name="close DUT")
@@ -434,7 +518,7 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
                     closing.join()
     host_s = time.perf_counter() - started
     result = RunResult(scenario.name, scenario.variant, path, results, failure, loop.t_s, host_s,
-                       rec.host_s, recorder.stats.writer_cpu_s, loop.problems, loop.notes,
+                       rec.host_s, recorder.stats.writer_cpu_s, loop.problems, loop.notes + library.lines,
                        world_stats=copy.deepcopy(loop.world.stats))
     if options.report and failure is None:
         result.report = build_report(path, path.with_suffix(""), options.budget_dir)
@@ -449,6 +533,9 @@ def summary(result: RunResult) -> str:
     lines += [f"  link problem: {p}" for p in result.problems]
     if result.failure:
         lines.append(f"  FAILED: {result.failure}")
+    elif not result.results:
+        lines.append(f"  no budget applies to {result.label}: nothing was judged (budgets are in "
+                     "fixtures/budgets/*.toml)")
     if result.results:
         lines.append(format_table(result.results))
     return "\n".join(lines)
@@ -456,4 +543,4 @@ def summary(result: RunResult) -> str:
 
 __all__ = ["LOG_BLOCKS", "SCENARIO_DIR", "TRUTH_PERIOD_S", "WINDOW_S", "RunOptions", "RunResult",
            "event_text", "formation_targets", "judged_runs", "prepare", "provenance", "recording_name",
-           "run_label", "run_scenario", "scenario_text", "summary"]
+           "recording_path", "run_label", "run_scenario", "scenario_text", "summary"]

@@ -5,24 +5,26 @@ The same code judges a live run's recording and a replayed one: everything comes
 A result is INCONCLUSIVE (with the reason) when the bench fell behind at or before the end of the
 budget's window (``/bench/health``), when the data a metric needs is absent, when the metric is
 undefined on the data (e.g. no P2P traffic to compare with), or when it rests on fewer samples than
-the budget requires.
+the budget requires. A run that did not complete never PASSes (``judged_on_completion``).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 from enum import StrEnum
 from functools import cached_property
+from pathlib import Path
 
 import numpy as np
 import numpy.typing as npt
 
 from emulator.types import FloatArray
 from hil.budgets import metrics as m
-from hil.budgets.spec import Budget, Window, applicable
-from hil.recording.reader import Recording
+from hil.budgets.spec import Budget, Window, applicable, load_budget_dir, recorded_runs
+from hil.recording.reader import Completion, Recording
 from hil.recording.writer import Recorder
 
 SIGNALS: Mapping[str, str] = {
@@ -261,12 +263,41 @@ def evaluate_one(run: Run, budget: Budget) -> BudgetResult:
     return BudgetResult(budget, measured.value, verdict, measured.samples, clock, window, reason)
 
 
+def judged_on_completion(result: BudgetResult, completion: Completion) -> BudgetResult:
+    """``result`` as a run's completion allows: an incomplete run never PASSes. A run that says it
+    failed (ERROR event, ``run`` record) FAILs every budget; one that cannot prove it completed
+    (crashed, recovered, older contract) is INCONCLUSIVE unless the budget FAILed anyway."""
+    if completion.completed:
+        return result
+    failed = completion.failed or result.verdict is Verdict.FAIL
+    verdict = Verdict.FAIL if failed else Verdict.INCONCLUSIVE
+    reason = completion.reason + (f"; {result.reason}" if result.reason else "")
+    return dataclasses.replace(result, verdict=verdict, reason=reason)
+
+
+def budgets_for(recording: Recording, budget_dir: str | Path) -> tuple[Budget, ...]:
+    """The budget files of ``budget_dir``, their names resolved against fixtures/scenarios and the
+    recording's own scenario (e.g. an example's, run from its file)."""
+    prov = recording.provenance
+    run = recording.metadata("run") if "run" in recording.metadata_names() else {}
+    try:
+        duration_s = float(run.get("duration_s", ""))
+    except ValueError:
+        duration_s = recording.duration_s
+    attached = "scenario.toml" in recording.attachment_names()
+    toml = recording.attachment("scenario.toml").decode("utf-8", "replace") if attached else ""
+    known = recorded_runs(prov["scenario"], prov["variant"], toml, duration_s)
+    return load_budget_dir(budget_dir, also=known)
+
+
 def evaluate(recording: Recording, budgets: Iterable[Budget]) -> list[BudgetResult]:
-    """Judge every budget that applies to the recording's scenario and variant, in the given order."""
+    """Judge every budget that applies to the recording's scenario and variant, in the given order,
+    on what the run's completion allows (``judged_on_completion``)."""
     scenario = recording.provenance["scenario"]
     variant = recording.provenance.get("variant")
     run = Run(recording)
-    return [evaluate_one(run, b) for b in applicable(budgets, scenario, variant)]
+    done = recording.completion
+    return [judged_on_completion(evaluate_one(run, b), done) for b in applicable(budgets, scenario, variant)]
 
 
 def record_results(recorder: Recorder, t_ns: int, results: Iterable[BudgetResult]) -> None:
@@ -286,8 +317,10 @@ __all__ = [
     "MissingDataError",
     "Run",
     "Verdict",
+    "budgets_for",
     "evaluate",
     "evaluate_one",
+    "judged_on_completion",
     "record_results",
     "resolve_window",
 ]

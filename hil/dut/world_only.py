@@ -96,6 +96,7 @@ def run_world_only(source: str | Path, scenario: Scenario, seed: int | None, rec
                                   reception.rx_ticks, reception.frame)
             record_due(t)
             progress(t, scenario.duration_s)
+        recorder.run_end(covered_s=scenario.duration_s, duration_s=scenario.duration_s)
     wall = time.perf_counter() - started
     stats = world.stats
     sent = Counter({"anchor": 0, "agent": 0})

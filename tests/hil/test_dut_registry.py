@@ -82,7 +82,8 @@ def test_hil_run_with_dut_none_runs_the_world_alone_records_it_and_judges_nothin
     frames = list(recording.injected())
     received = int(out.split("TDoA3 ")[1].split(",")[0])
     assert len(frames) == received > 0 and {f.receiver for f in frames} == {"0x33"}
-    assert [e.message for e in recording.events() if e.name == "bench"] == [NOTE]
+    bench = [e.message for e in recording.events() if e.name == "bench"]
+    assert bench == [NOTE, "run completed (10 of 10 s)"]
     assert recording.budgets() == []
     assert recording.attachment("scenario.toml").decode().startswith("# SPDX-License-Identifier")
 
