@@ -74,31 +74,42 @@ def _sitl_binary(args: argparse.Namespace) -> Path | None:
     return None if args.sitl_binary is None else check_binary(Path(args.sitl_binary), resolve(args.dut).name)
 
 
+def _refused(error: RecordingExistsError) -> int:
+    hint = "; pass --overwrite to replace it" if error.finished else ""
+    print(f"hil run: {error}{hint}", file=sys.stderr)
+    return 2
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
     variants = _variants(args.scenario, args.variant)
     sitl_binary = _sitl_binary(args)
+    checked = RunOptions(record_dir=Path(args.record_dir), overwrite=args.overwrite)
     if resolve(args.dut) is NONE:
         print("DUT: none. The emulated world (anchors, neighbours, channel) runs alone; no budget is "
               "evaluated.")
+        scenarios = [load_scenario(args.scenario, variant) for variant in variants]
+        try:
+            for scenario in scenarios:  # refused before the first run starts, as below
+                recording_path(scenario.name, scenario.variant, checked)
+        except RecordingExistsError as error:
+            return _refused(error)
         live = _live_view(args)
         with live or contextlib.nullcontext():
-            for variant in variants:
-                run = run_world_only(args.scenario, load_scenario(args.scenario, variant), args.seed,
-                                     Path(args.record_dir), progress, None if live is None else live.tap)
+            for scenario in scenarios:
+                path = recording_path(scenario.name, scenario.variant, checked)
+                run = run_world_only(args.scenario, scenario, args.seed, path, progress,
+                                     None if live is None else live.tap, args.overwrite)
                 print(run.summary)
         if live is not None:
             print(f"live view: {live.stats.describe()}")
         return 0
     budget_dir = Path(args.budget_dir)
-    checked = RunOptions(record_dir=Path(args.record_dir), overwrite=args.overwrite)
     try:
         for variant in variants:  # every input is checked before the first run starts
             scenario, _, _ = prepare(args.scenario, variant, budget_dir, args.seed)
             recording_path(scenario.name, scenario.variant, checked)
     except RecordingExistsError as error:
-        hint = "; pass --overwrite to replace it" if error.finished else ""
-        print(f"hil run: {error}{hint}", file=sys.stderr)
-        return 2
+        return _refused(error)
     live = _live_view(args)
     install_sigterm_handler()
     options = RunOptions(dut=args.dut, record_dir=Path(args.record_dir), seed=args.seed,

@@ -32,7 +32,6 @@ from hil.runner import (
     event_text,
     formation_targets,
     provenance,
-    recording_name,
     scenario_text,
 )
 
@@ -54,21 +53,22 @@ def _ns(t_s: float) -> int:
     return max(0, round(t_s * 1e9))
 
 
-def run_world_only(source: str | Path, scenario: Scenario, seed: int | None, record_dir: Path,
-                   progress: Callable[[float, float], None], live: RecordTap | None = None) -> WorldOnlyRun:
-    """Run the world for the scenario's duration and record it into ``record_dir``; ``source`` is
-    the name or path ``scenario`` was loaded from (its file goes into the recording); ``live``
-    also gets the records (``hil run --live``)."""
+def run_world_only(source: str | Path, scenario: Scenario, seed: int | None, path: Path,
+                   progress: Callable[[float, float], None], live: RecordTap | None = None,
+                   overwrite: bool = False) -> WorldOnlyRun:
+    """Run the world for the scenario's duration and record it to ``path`` (a finished recording
+    there is replaced only with ``overwrite``, as for ``hil run``); ``source`` is the name or path
+    ``scenario`` was loaded from (its file goes into the recording); ``live`` also gets the records
+    (``hil run --live``)."""
     world = World(scenario, seed=seed)
     run_seed = scenario.seed if seed is None else seed
-    record_dir.mkdir(parents=True, exist_ok=True)
-    path = record_dir / f"{recording_name(scenario.name, scenario.variant)}.mcap"
+    path.parent.mkdir(parents=True, exist_ok=True)
     info = DutInfo(NONE.provenance, NONE.spec, "none (no firmware runs)", NONE.features)
     received: Counter[str] = Counter()
     started = time.perf_counter()
     steps = max(1, round(scenario.duration_s / WINDOW_S))
     with Recorder(path, provenance(scenario, run_seed, info), RunClock.start("virtual"),
-                  overwrite=True, tap=live) as recorder:
+                  overwrite=overwrite, tap=live) as recorder:
         recorder.formation(formation_targets(scenario))
         recorder.scenario(scenario_text(source))
         recorder.metadata("bench", {"window_s": repr(WINDOW_S), "truth_period_s": repr(TRUTH_PERIOD_S)})

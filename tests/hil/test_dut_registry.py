@@ -92,3 +92,19 @@ def test_hil_replay_judges_a_recording_through_the_replay_dut(capsys: pytest.Cap
     recording = Path(__file__).resolve().parents[2] / "recordings" / "afc_converge.mcap"
     assert cli.main(["replay", str(recording)]) == 0
     assert "afc_converge.convergence_time" in capsys.readouterr().out
+
+
+def test_hil_run_with_dut_none_never_replaces_a_finished_recording_without_overwrite(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    args = ["run", "rates_p2p_vs_hybrid", "--variant", "n1_hybrid", "--dut", "none", "--record-dir",
+            str(tmp_path)]
+    assert cli.main(args) == 0
+    path = tmp_path / "rates_p2p_vs_hybrid_n1_hybrid.mcap"
+    first = path.read_bytes()
+    capsys.readouterr()
+    assert cli.main(args) == 2
+    assert "pass --overwrite to replace it" in capsys.readouterr().err
+    assert path.read_bytes() == first
+    assert cli.main([*args, "--overwrite"]) == 0
+    assert Recording.open(path).provenance["dut"] == "none"

@@ -214,8 +214,9 @@ def test_the_live_view_listens_on_loopback_only_by_default() -> None:
 
 
 def test_another_live_host_is_warned_about_and_a_failed_bind_names_host_and_port(
-        capsys: pytest.CaptureFixture[str]) -> None:
-    assert cli.main(["run", SCENARIO, "--live", "--live-host", "192.0.2.1", "--live-port", "1"]) == 2
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    assert cli.main(["run", SCENARIO, "--live", "--live-host", "192.0.2.1", "--live-port", "1",
+                     "--record-dir", str(tmp_path)]) == 2
     err = capsys.readouterr().err  # 192.0.2.1 (TEST-NET-1) is no address of this machine: nothing listens
     assert "warning: --live-host 192.0.2.1: the live view is open to every machine" in err
     assert "hil run: live view: cannot listen on 192.0.2.1:1: " in err
@@ -253,7 +254,8 @@ def test_a_world_only_run_feeds_the_live_view_the_records_it_writes(tmp_path: Pa
     """``hil run --dut none --live``: the world alone is recorded, and the same records reach the tap."""
     batches: list[tuple[Any, ...]] = []
     scenario = load_scenario("rates_p2p_vs_hybrid", "n1_hybrid")
-    run_world_only("rates_p2p_vs_hybrid", scenario, None, tmp_path, lambda t, total: None, batches.extend)
+    run_world_only("rates_p2p_vs_hybrid", scenario, None, tmp_path / "rates_p2p_vs_hybrid_n1_hybrid.mcap",
+                   lambda t, total: None, batches.extend)
     topics = [record[1] for record in batches if record[0] == wp.MESSAGE]
     truth_topic = f"{s.TRUTH_PREFIX}0x33"
     recording = Recording.open(tmp_path / "rates_p2p_vs_hybrid_n1_hybrid.mcap")
