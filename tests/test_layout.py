@@ -12,7 +12,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = ("hil", "emulator")
 REGISTRY = ROOT / "hil" / "dut" / "registry.py"
-SCHEMES = ("udp://", "radio://", "usb://", "serial://", "replay:")
+SCHEMES = ("udp://", "radio://", "usb://", "serial://", "rtt://", "replay:")
 
 
 def _modules() -> dict[str, Path]:

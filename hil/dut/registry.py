@@ -14,8 +14,9 @@ from pathlib import Path
 
 from hil.dut.base import DutError, DutKind, LiveKind
 from hil.dut.cflib_dut import CflibDut
+from hil.dut.rtt_dut import RttDut
 from hil.dut.sitl import SitlDut
-from hil.link.capacity import RADIO, SERIAL, UDP, USB
+from hil.link.capacity import RADIO, RTT, SERIAL, UDP, USB
 
 _CRAZYFLIE = frozenset({"live", "hardware"})
 
@@ -37,6 +38,9 @@ KINDS: tuple[DutKind, ...] = (
              CflibDut.open),
     LiveKind("serial", "serial://", "crazyflie", _CRAZYFLIE,
              "serial://<port>: a Crazyflie over a serial port (real time)", SERIAL, CflibDut.open),
+    LiveKind("rtt", "rtt://", "crazyflie", _CRAZYFLIE,
+             "rtt://<host>:<port>?cflib=<cflib URI>: a Crazyflie's link frames over SWD (OpenOCD's RTT "
+             "server, make rtt-server), params and logs over cflib (real time)", RTT, RttDut.open),
     REPLAY,
     NONE,
 )
@@ -68,7 +72,7 @@ def live_kind(spec: str) -> LiveKind:
     """The kind of ``spec`` if its firmware runs (DutError otherwise)."""
     kind = resolve(spec)
     if not isinstance(kind, LiveKind):
-        raise DutError(f"dut: {spec!r} runs no firmware; a scenario needs sitl or a cflib URI")
+        raise DutError(f"dut: {spec!r} runs no firmware; a scenario needs sitl, a cflib URI or rtt://")
     return kind
 
 

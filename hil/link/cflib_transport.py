@@ -2,9 +2,9 @@
 """Link frames over a connected cflib ``Crazyflie``'s app channel (the only cflib user in
 ``hil.link``).
 
-Everything received is decoded by a :class:`~hil.link.frames.Reassembler` in cflib's incoming
-thread and appended, in arrival order, to :attr:`AppLink.events`; callers wait for what they
-need with :meth:`AppLink.wait_for` (bounded by a timeout, never a sleep).
+Everything received is decoded in cflib's incoming thread and appended, in arrival order, to
+:attr:`AppLink.events` (:class:`~hil.link.port.PacketLink`); callers wait for what they need with
+:meth:`AppLink.wait_for` (bounded by a timeout, never a sleep).
 
 On a ``udp://`` link (cf-sitl) the DUT can send a lockstep window's log and link packets faster
 than cflib's receive thread takes them, and UDP drops what overflows the socket's receive buffer
@@ -23,19 +23,15 @@ fails goes through cflib after all, which reports the link error its own way.
 from __future__ import annotations
 
 import socket
-import threading
-import time
 from collections.abc import Callable, Sequence
-from typing import Any, TypeVar
+from typing import Any
 
 from cflib.crazyflie.platformservice import APP_CHANNEL
 from cflib.crtp.crtpstack import CRTPPacket, CRTPPort
 from cflib.crtp.udpdriver import UdpDriver
 
 from hil.link import frames as lf
-from hil.link.port import LinkTimeoutError
-
-E = TypeVar("E", bound=lf.Message | lf.RxError)
+from hil.link.port import PacketLink
 
 APP_HEADER = CRTPPort.PLATFORM << 4 | APP_CHANNEL
 """CRTP header of an app-channel packet (port and channel; cflib sets the legacy bits)."""
@@ -63,40 +59,23 @@ def _enlarge_udp_buffer(cf: Any) -> int:
     return int(sock.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))
 
 
-class AppLink:
+class AppLink(PacketLink):
     """Sends bench-to-DUT link frames and collects the DUT's frames, over cflib (a
     :class:`~hil.link.port.FrameLink`)."""
 
     def __init__(self, cf: Any) -> None:
+        super().__init__()
         self._cf = cf
-        self._sender = lf.Sender()
-        self._reassembler = lf.Reassembler(lf.UP)
-        self._cond = threading.Condition()
-        self.events: list[lf.Message | lf.RxError] = []
-        """Everything received (messages and local reassembly errors), in arrival order."""
-        self.now_us: int | None = None
-        """DUT time of the latest HELLO_ACK or ACK received through :meth:`hello` / :meth:`advance`."""
         self.rcvbuf_bytes = _enlarge_udp_buffer(cf)
-        self._datagram = _datagram_sender(cf)
         """The UDP link's receive buffer in bytes after enlarging it (0: not a UDP link)."""
+        self._datagram = _datagram_sender(cf)
         cf.appchannel.packet_received.add_callback(self._on_packet)
 
     def close(self) -> None:
         self._cf.appchannel.packet_received.remove_callback(self._on_packet)
 
     def _on_packet(self, data: bytes) -> None:
-        out = self._reassembler.feed(bytes(data))
-        with self._cond:
-            self.events.extend(out)
-            self._cond.notify_all()
-
-    def packets(self, msg: lf.Down) -> list[bytes]:
-        """The numbered packets of ``msg`` (consumes sequence numbers; see :meth:`send_packets`)."""
-        return self._sender.packets(msg)
-
-    def uwb_rx_packets(self, frame: bytes, rx_ticks: int, dt_us: int) -> list[bytes]:
-        """``packets(UwbRx(frame, rx_ticks, dt_us))``, without building the message (the bench's hot path)."""
-        return self._sender.uwb_rx(frame, rx_ticks, dt_us)
+        self.received(bytes(data))
 
     def send_packets(self, packets: Sequence[bytes]) -> None:
         """Sends raw app-channel payloads as given (tests drop or reorder them on purpose): the packets
@@ -113,50 +92,3 @@ class AppLink:
                 except OSError:  # cflib reports it (link error callback), as for its own sends
                     pass
             send(CRTPPacket(APP_HEADER, p))
-
-    def send(self, msg: lf.Down) -> None:
-        self.send_packets(self.packets(msg))
-
-    def mark(self) -> int:
-        """Index of the next event to arrive (for :meth:`wait_for`)."""
-        with self._cond:
-            return len(self.events)
-
-    def wait_for(self, kind: type[E], after: int = 0, timeout: float = 10.0,
-                 match: Callable[[E], bool] | None = None) -> E:
-        """The first event of type ``kind`` (and ``match``) at index >= ``after``."""
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            i = after
-            while True:
-                while i < len(self.events):
-                    ev = self.events[i]
-                    i += 1
-                    if isinstance(ev, kind) and (match is None or match(ev)):
-                        return ev
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    raise LinkTimeoutError(f"no {kind.__name__} from the DUT within {timeout} s")
-                self._cond.wait(left)
-
-    def since(self, after: int) -> list[lf.Message | lf.RxError]:
-        with self._cond:
-            return list(self.events[after:])
-
-    def hello(self, caps: int = 0, lockstep: bool = False, timeout: float = 10.0) -> lf.HelloAck:
-        at = self.mark()
-        self.send(lf.Hello(caps=caps, lockstep=lockstep))
-        ack = self.wait_for(lf.HelloAck, at, timeout)
-        self.now_us = ack.now_us
-        return ack
-
-    def advance(self, t_us: int, timeout: float = 10.0) -> lf.Ack:
-        """ADVANCE and its ACK; every DUT frame and log packet up to t arrived before it."""
-        if self.now_us is not None and t_us - self.now_us > lf.MAX_ADVANCE_US:
-            raise ValueError(f"advance.t_us: {t_us} is more than {lf.MAX_ADVANCE_US} us after the DUT's "
-                             f"time {self.now_us}; step in smaller windows")
-        at = self.mark()
-        self.send(lf.Advance(t_us))
-        ack = self.wait_for(lf.Ack, at, timeout)
-        self.now_us = ack.t_us
-        return ack

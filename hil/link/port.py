@@ -1,11 +1,17 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """What the bench needs of a link to the DUT, whatever carries it: send link frames, collect the
-DUT's frames in arrival order, wait for one (bounded). :class:`~hil.link.cflib_transport.AppLink`
-(cflib's app channel: UDP, radio, USB, serial) is the one implementation so far; a DUT kind
-reached another way (:mod:`hil.dut.registry`) brings its own."""
+DUT's frames in arrival order, wait for one (bounded). :class:`PacketLink` is what every
+implementation shares: numbering, reassembly, the list of arrivals and the bounded waits; a
+transport adds how packets are sent and calls :meth:`PacketLink.received` with each one that
+arrives. :class:`~hil.link.cflib_transport.AppLink` (cflib's app channel: UDP, radio, USB, serial)
+and :class:`~hil.link.rtt_transport.RttLink` (SEGGER RTT through OpenOCD) are the transports; a
+DUT kind (:mod:`hil.dut.registry`) names the one it is reached through."""
 
 from __future__ import annotations
 
+import threading
+import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from typing import Protocol, TypeVar
 
@@ -50,4 +56,90 @@ class FrameLink(Protocol):
         ...
 
 
-__all__ = ["FrameLink", "LinkTimeoutError"]
+class PacketLink(ABC):
+    """The part of a :class:`FrameLink` that does not depend on the transport. Everything
+    received is decoded by a :class:`~hil.link.frames.Reassembler` in the transport's receiving
+    thread and appended, in arrival order, to :attr:`events`; callers wait for what they need with
+    :meth:`wait_for` (bounded by a timeout, never a sleep). Subclasses implement
+    :meth:`send_packets`."""
+
+    def __init__(self) -> None:
+        self._sender = lf.Sender()
+        self._reassembler = lf.Reassembler(lf.UP)
+        self._cond = threading.Condition()
+        self.events: list[lf.Message | lf.RxError] = []
+        """Everything received (messages and local reassembly errors), in arrival order."""
+        self.now_us: int | None = None
+        """DUT time of the latest HELLO_ACK or ACK received through :meth:`hello` / :meth:`advance`."""
+
+    def received(self, packet: bytes) -> None:
+        """One packet from the DUT (called by the transport's receiving thread)."""
+        self.append(self._reassembler.feed(packet))
+
+    def append(self, events: Sequence[lf.Message | lf.RxError]) -> None:
+        """Events the transport found itself (its own framing errors), in arrival order."""
+        with self._cond:
+            self.events.extend(events)
+            self._cond.notify_all()
+
+    @abstractmethod
+    def send_packets(self, packets: Sequence[bytes]) -> None:
+        """Send the numbered packets as given (from :meth:`packets`, or a tests' reordering)."""
+
+    def packets(self, msg: lf.Down) -> list[bytes]:
+        """The numbered packets of ``msg`` (consumes sequence numbers; see :meth:`send_packets`)."""
+        return self._sender.packets(msg)
+
+    def uwb_rx_packets(self, frame: bytes, rx_ticks: int, dt_us: int) -> list[bytes]:
+        """``packets(UwbRx(frame, rx_ticks, dt_us))``, without building the message (the bench's hot path)."""
+        return self._sender.uwb_rx(frame, rx_ticks, dt_us)
+
+    def send(self, msg: lf.Down) -> None:
+        self.send_packets(self.packets(msg))
+
+    def mark(self) -> int:
+        """Index of the next event to arrive (for :meth:`wait_for`)."""
+        with self._cond:
+            return len(self.events)
+
+    def wait_for(self, kind: type[E], after: int = 0, timeout: float = 10.0,
+                 match: Callable[[E], bool] | None = None) -> E:
+        """The first event of type ``kind`` (and ``match``) at index >= ``after``."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            i = after
+            while True:
+                while i < len(self.events):
+                    ev = self.events[i]
+                    i += 1
+                    if isinstance(ev, kind) and (match is None or match(ev)):
+                        return ev
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise LinkTimeoutError(f"no {kind.__name__} from the DUT within {timeout} s")
+                self._cond.wait(left)
+
+    def since(self, after: int) -> list[lf.Message | lf.RxError]:
+        with self._cond:
+            return list(self.events[after:])
+
+    def hello(self, caps: int = 0, lockstep: bool = False, timeout: float = 10.0) -> lf.HelloAck:
+        at = self.mark()
+        self.send(lf.Hello(caps=caps, lockstep=lockstep))
+        ack = self.wait_for(lf.HelloAck, at, timeout)
+        self.now_us = ack.now_us
+        return ack
+
+    def advance(self, t_us: int, timeout: float = 10.0) -> lf.Ack:
+        """ADVANCE and its ACK; every DUT frame and log packet up to t arrived before it."""
+        if self.now_us is not None and t_us - self.now_us > lf.MAX_ADVANCE_US:
+            raise ValueError(f"advance.t_us: {t_us} is more than {lf.MAX_ADVANCE_US} us after the DUT's "
+                             f"time {self.now_us}; step in smaller windows")
+        at = self.mark()
+        self.send(lf.Advance(t_us))
+        ack = self.wait_for(lf.Ack, at, timeout)
+        self.now_us = ack.t_us
+        return ack
+
+
+__all__ = ["FrameLink", "LinkTimeoutError", "PacketLink"]

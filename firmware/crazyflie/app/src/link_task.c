@@ -18,6 +18,10 @@
  * injected RX stamp extrapolated at the nominal 63.8976 GHz, as cf-sitl's clock.
  * Upstream packets go through appchannelSendDataPacket (never blocks); one the CRTP TX queue refuses
  * is counted in hil.upDropped.
+ * The same frames also come over SWD (SEGGER RTT, firmware/link/rtt.h, LINK_FRAMES.md §10): every
+ * loop drains the RTT down buffer while the injection FIFO has room (the rest waits in the buffer
+ * and in OpenOCD), and upstream packets go to the transport that carried the latest HELLO; one the
+ * RTT up buffer has no room for is dropped and counted in hil.upDropped too.
  */
 #include <string.h>
 
@@ -32,6 +36,7 @@
 
 #include "link_crc32.h"
 #include "linkframe.h"
+#include "rtt.h"
 
 #include "app_counters.h"
 #include "app_glue.h"
@@ -46,6 +51,8 @@
 #define PENDING_MAX 4u
 #define STACK_CHECK_EVERY 256u
 #define BASE_CAPS (LINK_CAP_UWB_RX | LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT)
+#define RTT_UP_SIZE 1536u   /* LINK_FRAMES.md §10: ~14 ms of the heaviest scenario's upstream */
+#define RTT_DOWN_SIZE 1024u
 
 typedef struct {
   uint8_t frame[LINK_FRAME_MAX];
@@ -71,10 +78,20 @@ void appMain(void);
 static link_state_t st;
 app_counters_t app_n;
 static uint32_t stack_free_words; /* uxTaskGetStackHighWaterMark of this task */
+rtt_cb_t _SEGGER_RTT;              /* OpenOCD's rtt setup finds it (make rtt-server: its ELF symbol) */
+static uint8_t rtt_up[RTT_UP_SIZE], rtt_down[RTT_DOWN_SIZE];
+static rtt_link_t rtt;
+static bool up_rtt;                /* the latest HELLO came over RTT */
 
 static void emit(void *ctx, const uint8_t *pkt, size_t len)
 {
   (void)ctx;
+  if (up_rtt) {
+    if (!rtt_link_send(&rtt, pkt, len)) {
+      app_n.up_dropped++;
+    }
+    return;
+  }
   uint8_t buf[APPCHANNEL_MTU];
   memcpy(buf, pkt, len);
   if (appchannelSendDataPacket(buf, len) == 0) {
@@ -159,8 +176,11 @@ static void queue_uwb(const link_msg_t *m)
   st.frames_crc = link_crc32(st.frames_crc, m->data, m->len);
 }
 
-static void handle_packet(const uint8_t *pkt, size_t len)
+static void handle_packet(const uint8_t *pkt, size_t len, bool from_rtt)
 {
+  if (pkt[0] == LINK_T_HELLO) {
+    up_rtt = from_rtt;
+  }
   link_rx_result_t res;
   link_rx_feed(&st.rx, pkt, len, &res);
   for (unsigned i = 0; i < res.nerr; i++) {
@@ -260,6 +280,7 @@ void appMain(void)
   st.radio_id = (uint8_t)(configblockGetRadioAddress() & 0xFFu);
   link_rx_init(&st.rx);
   link_tx_init(&st.tx, emit, NULL);
+  rtt_link_init(&rtt, &_SEGGER_RTT, rtt_up, RTT_UP_SIZE, rtt_down, RTT_DOWN_SIZE);
   app_glue_init(st.radio_id);
   for (uint32_t loop = 0;; loop++) {
     uint8_t pkt[APPCHANNEL_MTU];
@@ -270,9 +291,13 @@ void appMain(void)
       report(&e);
     }
     if (n != 0) {
-      handle_packet(pkt, n);
+      handle_packet(pkt, n, false);
     }
     pump_injections();
+    while (st.count < PENDING_MAX && (n = rtt_link_take(&rtt, pkt)) != 0) {
+      handle_packet(pkt, n, true);
+      pump_injections();
+    }
     if (st.have_ref) {
       dw1000_bus_set_time(ticks_at(usecTimestamp()));
     }

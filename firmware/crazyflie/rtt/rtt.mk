@@ -1,0 +1,44 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# The debug link: the bench's link frames over SWD (SEGGER RTT, firmware/LINK_FRAMES.md §10).
+# The DUT side is firmware/link/rtt.{h,c} (portable, in every build of firmware/link, the Crazyflie
+# app's included); the app's control block is the symbol _SEGGER_RTT of cf2.elf.
+#
+#   build/fw/rtt/rtt_echo, build/fw/rtt/san/rtt_echo
+#                 the DUT side on the host, its control block in a shared file mapping
+#                 (rtt_echo.c); tests/hil/test_rtt_link.py builds the ASan+UBSan one through this
+#                 rule and drives it through a stand-in for OpenOCD and the bench's RttLink
+#   make rtt-server [RTT_PORT=9090] [RTT_ELF=build/crazyflie/core/cf2.elf]
+#                 starts OpenOCD on an ST-Link attached to a running Crazyflie (not run here: it
+#                 needs the probe): the control block's address and size from the ELF's symbols,
+#                 RTT polled every millisecond (OpenOCD's default is 100 ms), channel 0 served on
+#                 TCP RTT_PORT for hil's rtt:// DUT kind (hil/dut/rtt_dut.py)
+
+RTT_DIR   := firmware/crazyflie/rtt
+RTT_OUT   := $(FW_BUILD)/rtt
+RTT_SRCS  := $(RTT_DIR)/rtt_echo.c $(wildcard firmware/link/*.c)
+RTT_DEPS  := $(RTT_SRCS) $(wildcard firmware/link/*.h)
+RTT_PORT  ?= 9090
+RTT_ELF   ?= $(BUILD)/crazyflie/core/cf2.elf
+RTT_OPENOCD ?= openocd
+ARM_NM    ?= arm-none-eabi-nm
+
+.PHONY: rtt-server
+
+$(RTT_OUT)/rtt_echo: $(RTT_DEPS)
+	@mkdir -p $(@D)
+	$(HOST_CC) $(HOST_CFLAGS) -Ifirmware/link -o $@ $(RTT_SRCS)
+
+$(RTT_OUT)/san/rtt_echo: $(RTT_DEPS)
+	@mkdir -p $(@D)
+	$(HOST_CC) $(SAN_CFLAGS) -Ifirmware/link -o $@ $(RTT_SRCS)
+
+# `nm -S` gives the symbol's address and size; OpenOCD searches that range for the "SEGGER RTT" id.
+# OpenOCD is not among the setup's Debian packages (nothing in make test needs it): apt-get install openocd.
+rtt-server: $(RTT_ELF)
+	@command -v $(RTT_OPENOCD) >/dev/null || { echo "rtt-server: no $(RTT_OPENOCD); apt-get install openocd" >&2; exit 1; }
+	@set -e; read addr size <<< "$$($(ARM_NM) -S '$(RTT_ELF)' | awk '$$4 == "_SEGGER_RTT" { print $$1, $$2 }')"; \
+	test -n "$$addr" || { echo "rtt-server: $(RTT_ELF) has no _SEGGER_RTT symbol" >&2; exit 1; }; \
+	echo "rtt-server: control block at 0x$$addr (0x$$size B), channel 0 on port $(RTT_PORT)"; \
+	exec $(RTT_OPENOCD) -f interface/stlink.cfg -f target/stm32f4x.cfg \
+	  -c init -c "rtt setup 0x$$addr 0x$$size \"SEGGER RTT\"" -c "rtt polling_interval 1" \
+	  -c "rtt start" -c "rtt server start $(RTT_PORT) 0"
