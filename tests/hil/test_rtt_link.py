@@ -72,6 +72,8 @@ class OpenOcdStandIn:
         """Everything moved out of the up buffer, in order."""
         self.drain_up = threading.Event()
         self.drain_up.set()
+        self.down_per_poll = 1 << 16
+        """Bytes moved into the down buffer per poll at most (1: every partial packet is seen)."""
         self._pending = bytearray()
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -101,7 +103,7 @@ class OpenOcdStandIn:
     def _write_down(self, data: bytes) -> int:
         r = self.down
         wr, rd = self._u32(r.wr_at), self._u32(r.rd_at)
-        n = min(len(data), (rd - wr - 1) % r.size)
+        n = min(len(data), (rd - wr - 1) % r.size, self.down_per_poll)
         for i in range(n):
             self._mem[r.buf_at + (wr + i) % r.size] = data[i]
         struct.pack_into("<I", self._mem, r.wr_at, (wr + n) % r.size)
@@ -216,6 +218,21 @@ def test_frames_go_down_and_up_byte_exact_through_wrapping_rings(bench: Bench) -
     assert bytes(bench.standin.up_bytes) == frame_packets(
         [p for seq, m in enumerate(messages) for p in lf.encode(m, seq)])
     assert bench.counters()[1:] == (0, 0)
+
+
+def test_a_packet_is_taken_only_when_all_its_bytes_are_there(bench: Bench) -> None:
+    """The stand-in writes one byte per poll: the DUT sees every partial packet and waits."""
+    link = bench.link
+    link.hello()
+    bench.standin.down_per_poll = 1
+    frames = _frames(random.Random(5), 4)
+    crc = 0
+    for frame in frames:
+        link.send_packets(link.uwb_rx_packets(frame, rx_ticks=0, dt_us=0))
+        crc = zlib.crc32(frame, crc)
+    result = link.advance(1)
+    assert (result.frames, result.frames_crc, result.errors) == (len(frames), crc, 1)
+    assert bench.counters()[2] == 0
 
 
 def test_a_full_up_buffer_drops_and_counts_and_never_blocks(bench: Bench) -> None:

@@ -51,8 +51,8 @@
 #define PENDING_MAX 4u
 #define STACK_CHECK_EVERY 256u
 #define BASE_CAPS (LINK_CAP_UWB_RX | LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT)
-#define RTT_UP_SIZE 1536u   /* LINK_FRAMES.md §10: ~14 ms of the heaviest scenario's upstream */
-#define RTT_DOWN_SIZE 1024u
+#define RTT_UP_SIZE 1024u   /* LINK_FRAMES.md §10: ~10 ms of the heaviest scenario's upstream */
+#define RTT_DOWN_SIZE 512u  /* never loses: what does not fit waits in OpenOCD */
 
 typedef struct {
   uint8_t frame[LINK_FRAME_MAX];
