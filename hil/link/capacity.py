@@ -46,12 +46,13 @@ USB = Link("usb", 1_000.0)
 SERIAL = Link("serial", None)
 """A serial port: no figure, not checked."""
 RTT = Link("rtt", 8_000.0)
-"""SEGGER RTT over SWD through OpenOCD (LINK_FRAMES.md §10), assumed, not measured: a probe's
-memory access over SWD runs at some hundreds of KB/s (an ST-Link/V2 at 4 MHz about 200-300 KB/s,
-an ST-Link/V3 or J-Link at a higher clock about 1 MB/s); taking 500 KB/s and half of it for RTT's
-own polling (each poll reads the descriptors and writes an offset), 250 KB/s of stream carry 8 000
-packets of 31 bytes (30 + the length byte) per second, both directions together. The heaviest
-shipped scenario (profile's n5_hybrid_a8_thesis, 6 710/s) fits; on an ST-Link/V2 it may not."""
+"""SEGGER RTT over SWD through OpenOCD (LINK_FRAMES.md §10, docs/crazyflie.md §6), assumed, not
+measured: a probe's memory access over SWD runs at some hundreds of KB/s (an ST-Link/V2 at 4 MHz
+about 200-300 KB/s, an ST-Link/V3 or J-Link at a higher clock about 1 MB/s); taking 500 KB/s and
+half of it for RTT's own polling (each poll reads the descriptors and writes an offset), 250 KB/s
+of stream carry 8 000 packets of 31 bytes (30 + the length byte) per second, both directions
+together. The heaviest shipped scenario (profile's n5_hybrid_a8_thesis, 6 710/s) fits; on an
+ST-Link/V2 it may not."""
 
 
 class LinkCapacityError(ValueError):

@@ -11,7 +11,9 @@
 #                 starts OpenOCD on an ST-Link attached to a running Crazyflie (not run here: it
 #                 needs the probe): the control block's address and size from the ELF's symbols,
 #                 RTT polled every millisecond (OpenOCD's default is 100 ms), channel 0 served on
-#                 TCP RTT_PORT for hil's rtt:// DUT kind (hil/dut/rtt_dut.py)
+#                 TCP RTT_PORT for hil's rtt:// DUT kind (hil/dut/rtt_dut.py). Start it once the
+#                 Crazyflie has booted: `rtt start` searches once (OpenOCD 0.12 does not retry), and
+#                 the app writes the block's id when its task starts
 
 RTT_DIR   := firmware/crazyflie/rtt
 RTT_OUT   := $(FW_BUILD)/rtt
@@ -34,7 +36,10 @@ $(RTT_OUT)/san/rtt_echo: $(RTT_DEPS)
 
 # `nm -S` gives the symbol's address and size; OpenOCD searches that range for the "SEGGER RTT" id.
 # OpenOCD is not among the setup's Debian packages (nothing in make test needs it): apt-get install openocd.
-rtt-server: $(RTT_ELF)
+# RTT_ELF must be the image the Crazyflie runs (make cf-flash flashes the core build's cf2.bin), so it
+# is not rebuilt here.
+rtt-server:
+	@test -f '$(RTT_ELF)' || { echo "rtt-server: no $(RTT_ELF); make cf-app and cf-flash first" >&2; exit 1; }
 	@command -v $(RTT_OPENOCD) >/dev/null || { echo "rtt-server: no $(RTT_OPENOCD); apt-get install openocd" >&2; exit 1; }
 	@set -e; read addr size <<< "$$($(ARM_NM) -S '$(RTT_ELF)' | awk '$$4 == "_SEGGER_RTT" { print $$1, $$2 }')"; \
 	test -n "$$addr" || { echo "rtt-server: $(RTT_ELF) has no _SEGGER_RTT symbol" >&2; exit 1; }; \
