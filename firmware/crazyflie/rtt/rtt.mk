@@ -35,12 +35,18 @@ $(RTT_OUT)/san/rtt_echo: $(RTT_DEPS)
 	$(HOST_CC) $(SAN_CFLAGS) -Ifirmware/link -o $@ $(RTT_SRCS)
 
 # `nm -S` gives the symbol's address and size; OpenOCD searches that range for the "SEGGER RTT" id.
-# OpenOCD is not among the setup's Debian packages (nothing in make test needs it): apt-get install openocd.
+# OpenOCD comes from Debian: the target installs it the way the setup installs its packages (as root,
+# only when missing); nothing in make test needs it.
 # RTT_ELF must be the image the Crazyflie runs (make cf-flash flashes the core build's cf2.bin), so it
 # is not rebuilt here.
 rtt-server:
 	@test -f '$(RTT_ELF)' || { echo "rtt-server: no $(RTT_ELF); make cf-app and cf-flash first" >&2; exit 1; }
-	@command -v $(RTT_OPENOCD) >/dev/null || { echo "rtt-server: no $(RTT_OPENOCD); apt-get install openocd" >&2; exit 1; }
+	@command -v $(RTT_OPENOCD) >/dev/null || dpkg-query -W -f='$${Status}' openocd 2>/dev/null | grep -q "install ok installed" || { \
+	  echo "rtt-server: installing Debian package openocd"; \
+	  if [ "$$(id -u)" != 0 ]; then echo "rtt-server: need root (or sudo apt-get install openocd)" >&2; exit 1; fi; \
+	  apt-get install -y -qq --no-install-recommends openocd >/dev/null 2>&1 || \
+	  { apt-get update -qq >/dev/null && apt-get install -y -qq --no-install-recommends openocd >/dev/null; }; }
+	@command -v $(RTT_OPENOCD) >/dev/null || { echo "rtt-server: no $(RTT_OPENOCD) after installing openocd" >&2; exit 1; }
 	@set -e; read addr size <<< "$$($(ARM_NM) -S '$(RTT_ELF)' | awk '$$4 == "_SEGGER_RTT" { print $$1, $$2 }')"; \
 	test -n "$$addr" || { echo "rtt-server: $(RTT_ELF) has no _SEGGER_RTT symbol" >&2; exit 1; }; \
 	echo "rtt-server: control block at 0x$$addr (0x$$size B), channel 0 on port $(RTT_PORT)"; \
