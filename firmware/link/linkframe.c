@@ -124,6 +124,198 @@ static size_t elide(uint8_t form, const uint8_t *frame, size_t len, uint8_t *bod
   return len - LINK_MAC_HEADER_LEN + 1u;
 }
 
+/* --- version 3: UWB_RX_DELTA against the slot's reference (§3.2) --- */
+
+#define DELTA_HEADER 3u     /* type, seq, body_len */
+#define DELTA_BODY_MIN 11u
+#define TDOA3_HEADER 7u     /* type, seq, tx u32, count */
+#define POSITION_LEN 14u    /* F0 01 x y z */
+#define CTL_POSITION 0x01u
+#define CTL_RX_DELTA 0x02u
+#define CTL_IDS 0x04u
+#define CTL_SHORT 0x08u
+
+typedef struct {
+  uint8_t id, seq, n;
+  uint32_t tx;
+  uint8_t eid[LINK_DELTA_ENTRIES_MAX], esf[LINK_DELTA_ENTRIES_MAX];
+  uint32_t erx[LINK_DELTA_ENTRIES_MAX];
+  uint16_t etof[LINK_DELTA_ENTRIES_MAX];
+  const uint8_t *position; /* the 12 bytes after F0 01 */
+} tdoa3_t;
+
+/* A frame that can be a reference: form 3, a 7-bit seq, at most 15 entries that walk exactly
+ * to the position (the bench applies the same rule: hil/link/frames.py parse_ref). */
+static bool parse_ref(const uint8_t *frame, size_t len, tdoa3_t *t)
+{
+  if (len > LINK_FRAME_MAX || link_frame_form(frame, len) != LINK_FORM_TDOA3) {
+    return false;
+  }
+  const uint8_t *p = frame + LINK_MAC_HEADER_LEN;
+  size_t end = len - LINK_MAC_HEADER_LEN - POSITION_LEN;
+  if (end < TDOA3_HEADER || p[1] > 0x7Fu || p[6] > LINK_DELTA_ENTRIES_MAX) {
+    return false;
+  }
+  t->id = frame[SOURCE_ID_OFFSET];
+  t->seq = p[1];
+  t->tx = (uint32_t)link_le_get(&p[2], 4);
+  t->n = p[6];
+  size_t off = TDOA3_HEADER;
+  for (unsigned k = 0; k < t->n; k++) {
+    size_t size = (off + 6u <= end && (p[off + 1] & 0x80u) != 0) ? 8u : 6u;
+    if (off + size > end) {
+      return false;
+    }
+    t->eid[k] = p[off];
+    t->esf[k] = p[off + 1];
+    t->erx[k] = (uint32_t)link_le_get(&p[off + 2], 4);
+    t->etof[k] = size == 8u ? (uint16_t)link_le_get(&p[off + 6], 2) : 0u;
+    off += size;
+  }
+  t->position = frame + len - POSITION_TAIL;
+  return off == end;
+}
+
+static void keep_ref(link_rx_t *rx, const uint8_t *frame, size_t len, uint64_t rx_ticks)
+{
+  tdoa3_t t;
+  if (parse_ref(frame, len, &t)) {
+    link_ref_t *r = &rx->refs[t.id % LINK_REF_SLOTS];
+    r->valid = true;
+    r->len = (uint8_t)len;
+    r->rx_ticks = rx_ticks;
+    memcpy(r->frame, frame, len);
+  }
+}
+
+typedef struct {
+  const uint8_t *b;
+  size_t n, off;
+  bool ok;
+} reader_t;
+
+static uint64_t take(reader_t *r, size_t k)
+{
+  if (!r->ok || r->off + k > r->n) {
+    r->ok = false;
+    return 0;
+  }
+  uint64_t v = link_le_get(r->b + r->off, (unsigned)k);
+  r->off += k;
+  return v;
+}
+
+static uint32_t take_varint(reader_t *r)
+{
+  uint32_t v = 0;
+  for (unsigned shift = 0; shift < 28u; shift += 7u) {
+    uint8_t byte = (uint8_t)take(r, 1);
+    v |= (uint32_t)(byte & 0x7Fu) << shift;
+    if ((byte & 0x80u) == 0) {
+      if (v >= (1u << 24)) {
+        r->ok = false;
+      }
+      return v;
+    }
+  }
+  r->ok = false;
+  return 0;
+}
+
+/* Rebuilds the delta body in rx->body into rx->frame; 0 or the error code (NO_REF, MALFORMED). */
+static uint8_t delta_rebuild(link_rx_t *rx, size_t *len, uint64_t *rx_ticks, uint32_t *dt_us)
+{
+  reader_t r = {rx->body, rx->total, 0, true};
+  uint8_t id = (uint8_t)take(&r, 1), ctl = (uint8_t)take(&r, 1);
+  const link_ref_t *slot = &rx->refs[id % LINK_REF_SLOTS];
+  tdoa3_t ref;
+  if (!slot->valid || !parse_ref(slot->frame, slot->len, &ref) || ref.id != id) {
+    return LINK_E_NO_REF;
+  }
+  if ((ctl & CTL_SHORT) != 0 && (ctl & CTL_IDS) == 0) {
+    return LINK_E_MALFORMED;
+  }
+  *rx_ticks = (ctl & CTL_RX_DELTA) != 0 ? (slot->rx_ticks + take(&r, 4)) & 0xFFFFFFFFFFull : take(&r, 5);
+  *dt_us = take_varint(&r);
+  uint32_t tx = (uint32_t)(ref.tx + (uint32_t)take(&r, 4));
+  uint8_t ids[256];
+  size_t n = ref.n;
+  if ((ctl & CTL_IDS) != 0) {
+    memcpy(ids, ref.eid, n);
+  } else {
+    n = (size_t)take(&r, 1);
+    for (size_t k = 0; k < n && r.ok; k++) {
+      ids[k] = (uint8_t)take(&r, 1);
+    }
+  }
+  uint8_t *out = rx->frame;
+  size_t o = LINK_MAC_HEADER_LEN;
+  memcpy(out, anchor_template, LINK_MAC_HEADER_LEN);
+  out[SOURCE_ID_OFFSET] = id;
+  out[o++] = TDOA3_TYPE;
+  out[o++] = (uint8_t)((ref.seq + (ctl >> 4)) & 0x7Fu);
+  link_le_put(&out[o], tx, 4);
+  o += 4;
+  out[o++] = (uint8_t)n;
+  for (size_t k = 0; k < n && r.ok; k++) {
+    if (o + 6u + POSITION_LEN > LINK_FRAME_MAX) {
+      return LINK_E_MALFORMED;
+    }
+    out[o] = ids[k];
+    if ((ctl & CTL_SHORT) != 0) {
+      uint8_t code = (uint8_t)take(&r, 1);
+      if ((code & 0x80u) != 0) {
+        return LINK_E_MALFORMED;
+      }
+      out[o + 1] = (uint8_t)((ref.esf[k] & 0x80u) | (((ref.esf[k] & 0x7Fu) + (code >> 4)) & 0x7Fu));
+      link_le_put(&out[o + 2], ref.erx[k] + (uint32_t)take(&r, 4), 4);
+      o += 6;
+      if ((ref.esf[k] & 0x80u) != 0) {
+        if (o + 2u + POSITION_LEN > LINK_FRAME_MAX) {
+          return LINK_E_MALFORMED;
+        }
+        int dtof = (code & 0x08u) != 0 ? (int)(code & 0x0Fu) - 16 : (int)(code & 0x0Fu);
+        link_le_put(&out[o], (uint16_t)(ref.etof[k] + dtof), 2);
+        o += 2;
+      }
+      continue;
+    }
+    uint8_t sf = (uint8_t)take(&r, 1);
+    uint32_t erx = (uint32_t)take(&r, 4);
+    for (unsigned j = 0; j < ref.n; j++) {
+      if (ref.eid[j] == ids[k]) {
+        erx += ref.erx[j];
+        break;
+      }
+    }
+    out[o + 1] = sf;
+    link_le_put(&out[o + 2], erx, 4);
+    o += 6;
+    if ((sf & 0x80u) != 0) {
+      if (o + 2u + POSITION_LEN > LINK_FRAME_MAX) {
+        return LINK_E_MALFORMED;
+      }
+      link_le_put(&out[o], take(&r, 2), 2);
+      o += 2;
+    }
+  }
+  out[o++] = 0xF0u;
+  out[o++] = 0x01u;
+  if ((ctl & CTL_POSITION) != 0) {
+    memcpy(&out[o], ref.position, POSITION_TAIL);
+  } else if (r.ok && r.off + POSITION_TAIL <= r.n) {
+    memcpy(&out[o], r.b + r.off, POSITION_TAIL);
+    r.off += POSITION_TAIL;
+  } else {
+    r.ok = false;
+  }
+  if (!r.ok || r.off != r.n) {
+    return LINK_E_MALFORMED;
+  }
+  *len = o + POSITION_TAIL;
+  return 0;
+}
+
 /* --- receiving --- */
 
 void link_rx_init(link_rx_t *rx)
@@ -147,25 +339,36 @@ static bool is_uwb_start(uint8_t type)
   return type >= LINK_T_UWB_RX && type <= LINK_T_UWB_RX + LINK_FORM_TDOA3;
 }
 
-static void finish(link_rx_t *rx, uint8_t seq, link_rx_result_t *res)
+static void finish(link_rx_t *rx, uint8_t expected, uint8_t seq, link_rx_result_t *res)
 {
   link_msg_t *m = &res->msg;
+  uint8_t type = rx->type;
   memset(m, 0, sizeof(*m));
-  m->type = rx->type;
+  m->type = type;
   m->seq = seq;
-  if (rx->type == LINK_T_TABLE) {
+  rx->type = 0;
+  if (type == LINK_T_TABLE) {
     m->kind = LINK_MSG_TABLE;
     m->data = rx->body;
     m->len = rx->total;
+  } else if (type == LINK_T_UWB_RX_DELTA) {
+    uint8_t code = delta_rebuild(rx, &m->len, &m->rx_ticks, &m->dt_us);
+    if (code != 0) {
+      add_err(res, code, type, expected, seq);
+      return;
+    }
+    m->kind = LINK_MSG_UWB;
+    m->data = rx->frame;
+    keep_ref(rx, rx->frame, m->len, m->rx_ticks);
   } else {
     m->kind = LINK_MSG_UWB;
     m->rx_ticks = rx->rx_ticks;
     m->dt_us = rx->dt_us;
-    m->len = link_frame_rebuild((uint8_t)(rx->type & 0x03u), rx->body, rx->total, rx->frame);
+    m->len = link_frame_rebuild((uint8_t)(type & 0x03u), rx->body, rx->total, rx->frame);
     m->data = rx->frame;
+    keep_ref(rx, rx->frame, m->len, m->rx_ticks);
   }
   res->has_msg = true;
-  rx->type = 0;
 }
 
 /* Starts a fragmented message; returns false (MALFORMED) on a bad length field. */
@@ -180,6 +383,15 @@ static bool start_message(link_rx_t *rx, const uint8_t *pkt, size_t len)
     header = TABLE_HEADER;
     total = (size_t)link_le_get(&pkt[2], 2);
     if (total == 0 || total > LINK_TABLE_MAX) {
+      return false;
+    }
+  } else if (type == LINK_T_UWB_RX_DELTA) {
+    if (len < DELTA_HEADER) {
+      return false;
+    }
+    header = DELTA_HEADER;
+    total = pkt[2];
+    if (total < DELTA_BODY_MIN) {
       return false;
     }
   } else {
@@ -225,7 +437,19 @@ static void decode_single(uint8_t type, const uint8_t *pkt, link_rx_result_t *re
   res->has_msg = true;
 }
 
+static void feed(link_rx_t *rx, const uint8_t *pkt, size_t len, link_rx_result_t *res);
+
 void link_rx_feed(link_rx_t *rx, const uint8_t *pkt, size_t len, link_rx_result_t *res)
+{
+  feed(rx, pkt, len, res);
+  for (uint8_t k = 0; k < res->nerr; k++) {
+    if (res->err[k].code != LINK_E_NO_REF) {
+      memset(rx->refs, 0, sizeof(rx->refs)); /* what was lost may have been a reference */
+    }
+  }
+}
+
+static void feed(link_rx_t *rx, const uint8_t *pkt, size_t len, link_rx_result_t *res)
 {
   res->nerr = 0;
   res->has_msg = false;
@@ -238,6 +462,7 @@ void link_rx_feed(link_rx_t *rx, const uint8_t *pkt, size_t len, link_rx_result_
     rx->have_expected = true;
     rx->expected = (uint8_t)(seq + 1u);
     rx->type = 0;
+    memset(rx->refs, 0, sizeof(rx->refs));
     memset(&res->msg, 0, sizeof(res->msg));
     res->msg.kind = LINK_MSG_HELLO;
     res->msg.type = type;
@@ -276,11 +501,11 @@ void link_rx_feed(link_rx_t *rx, const uint8_t *pkt, size_t len, link_rx_result_
     memcpy(rx->body + rx->got, pkt + 2, n);
     rx->got = (uint16_t)(rx->got + n);
     if (rx->got == rx->total) {
-      finish(rx, seq, res);
+      finish(rx, expected, seq, res);
     }
     return;
   }
-  bool start = is_uwb_start(type) || type == LINK_T_TABLE;
+  bool start = is_uwb_start(type) || type == LINK_T_TABLE || type == LINK_T_UWB_RX_DELTA;
   bool single = type == LINK_T_ADVANCE || type == LINK_T_IDEAL_POS;
   if (!start && !single) {
     add_err(res, type == LINK_T_HELLO ? LINK_E_MALFORMED : LINK_E_UNKNOWN_TYPE, type, expected, seq);
@@ -303,7 +528,7 @@ void link_rx_feed(link_rx_t *rx, const uint8_t *pkt, size_t len, link_rx_result_
     return;
   }
   if (rx->got == rx->total) {
-    finish(rx, seq, res);
+    finish(rx, expected, seq, res);
   }
 }
 

@@ -22,12 +22,16 @@
 #define LINK_FRAME_MAX 125u
 #define LINK_MAC_HEADER_LEN 21u
 #define LINK_CONT_DATA 28u
+#define LINK_VERSION_COMPACT 3u  /* version 2 + UWB_RX_DELTA (§3.2), announced by LINK_CAP_COMPACT */
+#define LINK_REF_SLOTS 8u        /* references kept: anchor id's slot is id % LINK_REF_SLOTS */
+#define LINK_DELTA_ENTRIES_MAX 15u
 
 enum {
   LINK_T_HELLO = 0x01,
   LINK_T_ADVANCE = 0x02,
   LINK_T_IDEAL_POS = 0x03,
   LINK_T_UWB_RX = 0x10,  /* + form */
+  LINK_T_UWB_RX_DELTA = 0x14,
   LINK_T_TABLE = 0x20,
   LINK_T_CONT = 0x7F,
   LINK_T_HELLO_ACK = 0x81,
@@ -52,6 +56,7 @@ enum {
   LINK_E_NOT_LOCKSTEP = 9,
   LINK_E_VERSION = 10,
   LINK_E_TOO_FAR = 11,
+  LINK_E_NO_REF = 12,
 };
 
 #define LINK_MAX_ADVANCE_US 600000000ull  /* 600 s: the largest step of one ADVANCE */
@@ -63,6 +68,7 @@ enum {
   LINK_CAP_IDEAL_POS = 1u << 3,
   LINK_CAP_TX_MIRROR = 1u << 4,
   LINK_CAP_SETPOINT = 1u << 5,
+  LINK_CAP_COMPACT = 1u << 6,
 };
 
 #define LINK_HELLO_FLAG_LOCKSTEP 0x01u
@@ -112,6 +118,14 @@ typedef struct {
   link_msg_t msg;
 } link_rx_result_t;
 
+/* The latest TDoA3 anchor frame rebuilt in a slot (§3.2): what a UWB_RX_DELTA is coded against. */
+typedef struct {
+  bool valid;
+  uint8_t len;
+  uint64_t rx_ticks;
+  uint8_t frame[LINK_FRAME_MAX];
+} link_ref_t;
+
 typedef struct {
   bool have_expected;
   uint8_t expected;
@@ -121,6 +135,7 @@ typedef struct {
   uint32_t dt_us;
   uint8_t body[LINK_TABLE_MAX];
   uint8_t frame[LINK_FRAME_MAX];
+  link_ref_t refs[LINK_REF_SLOTS];  /* cleared by HELLO and by every error but NO_REF */
 } link_rx_t;
 
 void link_rx_init(link_rx_t *rx);

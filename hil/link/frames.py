@@ -8,6 +8,9 @@ below refer to it; ``firmware/sitl/linkframe.c`` is the DUT half).
   reorder, orphan or malformed packet comes out as a :class:`RxError` (never a mis-assembled
   message). It works for either direction (the bench uses ``UP``; ``DOWN`` mirrors the DUT).
 - :func:`frame_form`, :func:`elide` and :func:`rebuild` implement the MAC-header elision (§3.1).
+- Version 3 (§3.2, capability COMPACT): :class:`Sender` with ``compact`` delta-codes TDoA3 anchor
+  frames against the previous one from the same anchor (:func:`delta_body`); the DOWN
+  :class:`Reassembler` rebuilds them as the DUT does (:func:`delta_rebuild`).
 """
 
 from __future__ import annotations
@@ -44,6 +47,17 @@ UWB_RX_HEADER = 11
 UWB_TX_HEADER = 13
 TABLE_HEADER = 4
 SOURCE_ID_OFFSET = 13
+LINK_VERSION_COMPACT = 3
+"""Version 2 plus the delta form of §3.2 (capability COMPACT); HELLO keeps version byte 2."""
+DELTA_HEADER = 3
+"""UWB_RX_DELTA start: type, seq, body_len (rx stamp and dt are in the body)."""
+DELTA_BODY_MIN = 11
+REF_SLOTS = 8
+"""References a DUT keeps: the latest TDoA3 frame of anchor ``id``, in slot ``id % REF_SLOTS``."""
+KEY_INTERVAL = 16
+"""A compact sender sends every 16th frame of a slot in full (a key frame), so that a DUT which
+lost its reference recovers within 16 frames of that anchor even if the bench never reads its ERROR."""
+DELTA_ENTRIES_MAX = 15
 
 
 class T(enum.IntEnum):
@@ -53,6 +67,7 @@ class T(enum.IntEnum):
     ADVANCE = 0x02
     IDEAL_POS = 0x03
     UWB_RX = 0x10
+    UWB_RX_DELTA = 0x14
     TABLE = 0x20
     CONT = 0x7F
     HELLO_ACK = 0x81
@@ -86,6 +101,7 @@ class ErrorCode(enum.IntEnum):
     NOT_LOCKSTEP = 9
     VERSION = 10
     TOO_FAR = 11
+    NO_REF = 12
 
 
 class Cap(enum.IntFlag):
@@ -97,6 +113,8 @@ class Cap(enum.IntFlag):
     IDEAL_POS = 1 << 3
     TX_MIRROR = 1 << 4
     SETPOINT = 1 << 5
+    COMPACT = 1 << 6
+    """Link-frame version 3: the DUT rebuilds UWB_RX_DELTA (§3.2)."""
 
 
 class SetpointKind(enum.IntEnum):
@@ -312,6 +330,170 @@ def rebuild(form: int, body: bytes) -> bytes:
     return header + bytes(body[1:])
 
 
+# --- version 3: TDoA3 frames delta-coded against the previous one from the same anchor (§3.2) ---
+
+_TDOA3_HEADER = 7
+"""type, seq, tx u32, count."""
+_POSITION = len(LPP_POSITION) + POSITION_TAIL
+_MASK32 = 0xFFFF_FFFF
+_CTL_POSITION, _CTL_RX_DELTA, _CTL_IDS, _CTL_SHORT = 0x01, 0x02, 0x04, 0x08
+
+
+@dataclass(frozen=True, slots=True)
+class Tdoa3Ref:
+    """A TDoA3 anchor frame that can serve as a reference (form 3, at most 15 entries that walk to
+    its position exactly, a 7-bit seq), parsed; ``entries`` are (id, seq|hasDistance, rx, tof)."""
+
+    anchor_id: int
+    seq: int
+    tx: int
+    entries: tuple[tuple[int, int, int, int | None], ...]
+    position: bytes
+    rx_ticks: int
+
+
+def parse_ref(frame: bytes, rx_ticks: int) -> Tdoa3Ref | None:
+    """``frame`` as a reference, or None if it cannot be one (both sides apply the same rule)."""
+    if len(frame) > FRAME_MAX or frame_form(frame) is not Form.TDOA3:
+        return None
+    p = frame[MAC_HEADER_LEN:]
+    end = len(p) - _POSITION
+    if end < _TDOA3_HEADER or p[1] > 0x7F or p[6] > DELTA_ENTRIES_MAX:
+        return None
+    entries: list[tuple[int, int, int, int | None]] = []
+    off = _TDOA3_HEADER
+    for _ in range(p[6]):
+        size = 8 if off + 6 <= end and p[off + 1] & 0x80 else 6
+        if off + size > end:
+            return None
+        tof = int.from_bytes(p[off + 6 : off + 8], "little") if size == 8 else None
+        entries.append((p[off], p[off + 1], int.from_bytes(p[off + 2 : off + 6], "little"), tof))
+        off += size
+    if off != end:
+        return None
+    return Tdoa3Ref(frame[SOURCE_ID_OFFSET], p[1], int.from_bytes(p[2:6], "little"), tuple(entries),
+                    bytes(p[-POSITION_TAIL:]), rx_ticks)
+
+
+def _varint(value: int) -> bytes:
+    out = bytearray()
+    while value >= 0x80:
+        out.append(0x80 | (value & 0x7F))
+        value >>= 7
+    return bytes(out + bytes((value,)))
+
+
+def _signed(value: int, bits: int) -> int:
+    value &= (1 << bits) - 1
+    return value - (1 << bits) if value >> (bits - 1) else value
+
+
+def _short_entry(cur: tuple[int, int, int, int | None], ref: tuple[int, int, int, int | None]) -> int | None:
+    """The short code of an entry against the reference's entry with the same id (None: no fit)."""
+    dseq = ((cur[1] & 0x7F) - (ref[1] & 0x7F)) & 0x7F
+    if (cur[1] ^ ref[1]) & 0x80 or dseq > 7:
+        return None
+    dtof = 0 if cur[3] is None or ref[3] is None else _signed(cur[3] - ref[3], 16)
+    return (dseq << 4) | (dtof & 0x0F) if -8 <= dtof <= 7 else None
+
+
+def delta_body(cur: Tdoa3Ref, ref: Tdoa3Ref, dt_us: int) -> bytes | None:
+    """The UWB_RX_DELTA body of ``cur`` against ``ref`` (same anchor), None when it does not fit."""
+    dseq = (cur.seq - ref.seq) & 0x7F
+    if cur.anchor_id != ref.anchor_id or dseq > 15:
+        return None
+    rx_delta = (cur.rx_ticks - ref.rx_ticks) % (1 << 40)
+    same_ids = [e[0] for e in cur.entries] == [e[0] for e in ref.entries]
+    shorts = [_short_entry(c, r) for c, r in zip(cur.entries, ref.entries, strict=False)] if same_ids else [None]
+    short = all(code is not None for code in shorts)
+    ctl = ((_CTL_POSITION if cur.position == ref.position else 0) | (_CTL_RX_DELTA if rx_delta <= _MASK32 else 0)
+           | (_CTL_IDS if same_ids else 0) | (_CTL_SHORT if short else 0) | (dseq << 4))
+    out = bytearray((cur.anchor_id, ctl))
+    out += _le(rx_delta, 4) if ctl & _CTL_RX_DELTA else _le(cur.rx_ticks, 5)
+    out += _varint(dt_us) + _le((cur.tx - ref.tx) & _MASK32, 4)
+    if not same_ids:
+        out += bytes([len(cur.entries)] + [e[0] for e in cur.entries])
+    previous = {}
+    for entry in reversed(ref.entries):
+        previous[entry[0]] = entry
+    for k, entry in enumerate(cur.entries):
+        base = previous.get(entry[0])
+        if short:
+            out += bytes((shorts[k] or 0,)) + _le((entry[2] - ref.entries[k][2]) & _MASK32, 4)
+            continue
+        out.append(entry[1])
+        out += _le(entry[2] if base is None else (entry[2] - base[2]) & _MASK32, 4)
+        if entry[3] is not None:
+            out += _le(entry[3], 2)
+    if not ctl & _CTL_POSITION:
+        out += cur.position
+    return bytes(out)
+
+
+class _Body:
+    """Reads a delta body field by field; DecodeError when it runs short."""
+
+    def __init__(self, body: bytes) -> None:
+        self.body, self.off = body, 0
+
+    def take(self, n: int) -> int:
+        if self.off + n > len(self.body):
+            raise DecodeError("uwb_delta.body", f"{len(self.body)} bytes end inside a field")
+        self.off += n
+        return int.from_bytes(self.body[self.off - n : self.off], "little")
+
+    def varint(self) -> int:
+        value = 0
+        for shift in range(0, 28, 7):
+            byte = self.take(1)
+            value |= (byte & 0x7F) << shift
+            if not byte & 0x80:
+                return value if value < 1 << 24 else -1
+        return -1
+
+
+def delta_rebuild(body: bytes, ref: Tdoa3Ref | None) -> tuple[bytes, int, int]:
+    """The frame, rx_ticks and dt_us of a UWB_RX_DELTA body against the DUT's reference of its
+    anchor; DecodeError (``uwb_delta.no_ref`` when ``ref`` is None or of another anchor)."""
+    r = _Body(body)
+    anchor_id, ctl = r.take(1), r.take(1)
+    if ref is None or ref.anchor_id != anchor_id:
+        raise DecodeError("uwb_delta.no_ref", f"no reference frame of anchor {anchor_id}")
+    if ctl & _CTL_SHORT and not ctl & _CTL_IDS:
+        raise DecodeError("uwb_delta.ctl", f"control byte {ctl:#04x}")
+    rx_ticks = ((ref.rx_ticks + r.take(4)) % (1 << 40)) if ctl & _CTL_RX_DELTA else r.take(5)
+    dt_us = r.varint()
+    if dt_us < 0:
+        raise DecodeError("uwb_delta.dt_us", "not a varint below 2^24")
+    tx = (ref.tx + r.take(4)) & _MASK32
+    ids = [e[0] for e in ref.entries] if ctl & _CTL_IDS else [r.take(1) for _ in range(r.take(1))]
+    previous = {}
+    for entry in reversed(ref.entries):
+        previous[entry[0]] = entry
+    out = bytearray(anchor_header_bytes(anchor_id))
+    out += bytes((PACKET_TYPE_TDOA3, (ref.seq + (ctl >> 4)) & 0x7F)) + _le(tx, 4) + bytes((len(ids),))
+    for k, anchor in enumerate(ids):
+        if ctl & _CTL_SHORT:
+            code, base = r.take(1), ref.entries[k]
+            if code & 0x80:
+                raise DecodeError("uwb_delta.entry", f"short code {code:#04x}")
+            seq = (base[1] & 0x80) | (((base[1] & 0x7F) + (code >> 4)) & 0x7F)
+            out += bytes((anchor, seq)) + _le((base[2] + r.take(4)) & _MASK32, 4)
+            if base[3] is not None:
+                out += _le((base[3] + _signed(code, 4)) & 0xFFFF, 2)
+            continue
+        seq, found = r.take(1), previous.get(anchor)
+        rx = r.take(4)
+        out += bytes((anchor, seq)) + _le(rx if found is None else (found[2] + rx) & _MASK32, 4)
+        if seq & 0x80:
+            out += _le(r.take(2), 2)
+    position = ref.position if ctl & _CTL_POSITION else bytes(body[r.off : r.off + POSITION_TAIL])
+    r.take(0 if ctl & _CTL_POSITION else POSITION_TAIL)
+    if r.off != len(body) or len(out) + _POSITION > FRAME_MAX:
+        raise DecodeError("uwb_delta.body", f"{len(body)} bytes do not match its fields")
+    return bytes(out) + LPP_POSITION + position, rx_ticks, dt_us
+
+
 # --- encoding ------------------------------------------------------------------------------------
 
 
@@ -399,17 +581,44 @@ def encode(msg: Message, seq: int) -> list[bytes]:
 
 
 class Sender:
-    """Numbers the packets of one direction."""
+    """Numbers the packets of one direction. ``compact`` (version 3, once the DUT's HELLO_ACK
+    announced COMPACT): TDoA3 anchor frames go as UWB_RX_DELTA against this sender's reference of
+    the anchor, which is what the DUT holds (§3.2), with a full key frame every KEY_INTERVAL."""
 
-    def __init__(self, seq: int = 0) -> None:
+    def __init__(self, seq: int = 0, compact: bool = False) -> None:
         self.seq = _uint(seq, 8, "seq")
+        self.compact = compact
+        self._refs: dict[int, Tdoa3Ref] = {}
+        self._since_key: dict[int, int] = {}
 
     def packets(self, msg: Message) -> list[bytes]:
+        if isinstance(msg, UwbRx):
+            return self.uwb_rx(msg.frame, msg.rx_ticks, msg.dt_us)
+        if isinstance(msg, Hello):
+            self.forget()
         return self._numbered(encode(msg, self.seq))
+
+    def forget(self) -> None:
+        """Drops every reference (a HELLO; or an ERROR from the DUT, which dropped its own): the
+        next frame of each anchor goes in full."""
+        self._refs.clear()
+        self._since_key.clear()
 
     def uwb_rx(self, frame: bytes, rx_ticks: int, dt_us: int) -> list[bytes]:
         """``packets(UwbRx(frame, rx_ticks, dt_us))`` without building the message (the hot path)."""
-        return self._numbered(_fragments(*_uwb_rx(frame, rx_ticks, dt_us), self.seq))
+        head, body = _uwb_rx(frame, rx_ticks, dt_us)
+        if self.compact:
+            cur = parse_ref(frame, rx_ticks)
+            if cur is not None:
+                slot = cur.anchor_id % REF_SLOTS
+                ref, count = self._refs.get(slot), self._since_key.get(slot, 0)
+                self._refs[slot] = cur
+                delta = delta_body(cur, ref, dt_us) if ref is not None and count + 1 < KEY_INTERVAL else None
+                if delta is not None and DELTA_HEADER + len(delta) <= UWB_RX_HEADER + len(body):
+                    self._since_key[slot] = count + 1
+                    return self._numbered(_fragments(bytes((T.UWB_RX_DELTA, 0, len(delta))), delta, self.seq))
+                self._since_key[slot] = 0
+        return self._numbered(_fragments(head, body, self.seq))
 
     def _numbered(self, out: list[bytes]) -> list[bytes]:
         self.seq = (self.seq + len(out)) & 0xFF
@@ -486,9 +695,13 @@ class Reassembler:
         self.errors = 0
         self.messages = 0
         self._partial: _Partial | None = None
+        self._refs: dict[int, Tdoa3Ref] = {}
+        """DOWN: the DUT's references (§3.2), slot -> the latest TDoA3 frame rebuilt there."""
 
     def _error(self, out: Events, code: ErrorCode, rx_type: int, expected: int, seq: int) -> None:
         self.errors += 1
+        if code != ErrorCode.NO_REF:
+            self._refs.clear()
         out.append(RxError(code, rx_type, expected, seq))
 
     def feed(self, packet: bytes) -> Events:
@@ -503,6 +716,7 @@ class Reassembler:
         if t == _RESYNC[self.direction] and len(packet) == singles[t]:
             self.expected = (seq + 1) & 0xFF
             self._partial = None
+            self._refs.clear()
             return self._deliver(out, _decode_single(packet))
         if self.expected is not None and seq != self.expected:
             if (seq - self.expected) & 0xFF >= 128:
@@ -514,7 +728,7 @@ class Reassembler:
         if t == T.CONT:
             return self._cont(out, packet, expected)
         base = _UWB_BASE[self.direction]
-        is_start = base <= t <= base + Form.TDOA3 or (t == T.TABLE and self.direction == DOWN)
+        is_start = base <= t <= base + Form.TDOA3 or (t in (T.TABLE, T.UWB_RX_DELTA) and self.direction == DOWN)
         if not is_start and t not in singles:
             self._error(out, ErrorCode.UNKNOWN_TYPE, t, expected, seq)
             return out
@@ -543,6 +757,10 @@ class Reassembler:
             header = TABLE_HEADER
             total = int.from_bytes(p[2:4], "little") if len(p) >= header else 0
             ok = 1 <= total <= TABLE_MAX
+        elif t == T.UWB_RX_DELTA:
+            header = DELTA_HEADER
+            total = p[2] if len(p) >= header else 0
+            ok = total >= DELTA_BODY_MIN
         else:
             header = UWB_RX_HEADER if self.direction == DOWN else UWB_TX_HEADER
             total = p[2] if len(p) >= header else 0
@@ -551,7 +769,7 @@ class Reassembler:
             self._error(out, ErrorCode.MALFORMED, t, expected, p[1])
             return out
         self._partial = _Partial(p[:header], total, bytearray(p[header:]))
-        return self._maybe_finish(out)
+        return self._maybe_finish(out, expected, p[1])
 
     def _cont(self, out: Events, p: bytes, expected: int) -> Events:
         part = self._partial
@@ -563,9 +781,9 @@ class Reassembler:
             self._partial = None
             return out
         part.body += p[2:]
-        return self._maybe_finish(out)
+        return self._maybe_finish(out, expected, p[1])
 
-    def _maybe_finish(self, out: Events) -> Events:
+    def _maybe_finish(self, out: Events, expected: int, seq: int) -> Events:
         part = self._partial
         if part is None or len(part.body) < part.total:
             return out
@@ -573,8 +791,23 @@ class Reassembler:
         h, body = part.start, bytes(part.body)
         if h[0] == T.TABLE:
             return self._deliver(out, Table(body))
+        if h[0] == T.UWB_RX_DELTA:
+            try:
+                frame, stamp, dt_us = delta_rebuild(body, self._refs.get(body[0] % REF_SLOTS))
+            except DecodeError as exc:
+                code = ErrorCode.NO_REF if exc.field == "uwb_delta.no_ref" else ErrorCode.MALFORMED
+                self._error(out, code, h[0], expected, seq)
+                return out
+            return self._down_uwb(out, UwbRx(frame, stamp, dt_us))
         frame = rebuild(h[0] & 3, body)
         stamp = int.from_bytes(h[3:8], "little")
         if self.direction == DOWN:
-            return self._deliver(out, UwbRx(frame, stamp, int.from_bytes(h[8:11], "little")))
+            return self._down_uwb(out, UwbRx(frame, stamp, int.from_bytes(h[8:11], "little")))
         return self._deliver(out, UwbTx(frame, stamp, int.from_bytes(h[8:13], "little")))
+
+    def _down_uwb(self, out: Events, msg: UwbRx) -> Events:
+        """Delivers a frame the DUT rebuilt; a TDoA3 frame becomes its anchor's reference (§3.2)."""
+        ref = parse_ref(msg.frame, msg.rx_ticks)
+        if ref is not None:
+            self._refs[ref.anchor_id % REF_SLOTS] = ref
+        return self._deliver(out, msg)
