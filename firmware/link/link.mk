@@ -8,6 +8,7 @@
 #   FW_LINK_SEEDS                               fuzz seed directory (fuzz/make_seeds.py), shared with
 #                                               cf-sitl's fuzz_crtp; FW_LINK_SEEDS_STAMP builds it
 #   build/fw/link/test_*, san/test_*            unit tests, plain and under ASan+UBSan (link-test)
+#   build/fw/link/link_rebuild                  the receiver as a stdin/stdout filter (tests/hil/test_link_compact.py)
 #   build/fw/link/fuzz_link                     libFuzzer: the reassembler, decoders and UWB encoder
 #   build/fw/link/arm/*.o                       the library for the Cortex-M4F, warnings as errors and
 #                                               no writable globals (link-lint)
@@ -34,7 +35,7 @@ FW_FUZZ_TARGETS += $(FW_LINK_OUT)/fuzz_link $(FW_LINK_SEEDS_STAMP)
 .PHONY: link-test link-lint
 
 # The fuzz run starts from a fresh corpus directory plus the seeds: the same fixed run every time.
-link-test: $(FW_LINK_TEST_BINS) $(FW_LINK_OUT)/fuzz_link $(FW_LINK_SEEDS_STAMP)
+link-test: $(FW_LINK_TEST_BINS) $(FW_LINK_OUT)/link_rebuild $(FW_LINK_OUT)/fuzz_link $(FW_LINK_SEEDS_STAMP)
 	@set -e; for t in $(FW_LINK_TEST_BINS); do $$t; done
 	@rm -rf $(FW_LINK_OUT)/fuzz-corpus && mkdir -p $(FW_LINK_OUT)/fuzz-corpus
 	@$(FW_LINK_OUT)/fuzz_link -runs=$(FW_LINK_FUZZ_RUNS) -seed=1 -artifact_prefix=$(FW_LINK_OUT)/ \
@@ -56,6 +57,10 @@ $(addprefix $(FW_LINK_OUT)/,$(FW_LINK_TESTS)): $(FW_LINK_OUT)/%: $(FW_LINK_DIR)/
 $(addprefix $(FW_LINK_OUT)/san/,$(FW_LINK_TESTS)): $(FW_LINK_OUT)/san/%: $(FW_LINK_DIR)/tests/%.c $(FW_LINK_TEST_DEPS)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(SAN_CFLAGS) $(FW_LINK_INC) $(FW_LINK_TEST_INC) -o $@ $< $(FW_LINK_SRCS)
+
+$(FW_LINK_OUT)/link_rebuild: $(FW_LINK_DIR)/tools/link_rebuild.c $(FW_LINK_SRCS) $(FW_LINK_HDRS)
+	@mkdir -p $(@D)
+	$(HOST_CC) $(SAN_CFLAGS) $(FW_LINK_INC) -o $@ $< $(FW_LINK_SRCS)
 
 $(FW_LINK_OUT)/fuzz_link: $(FW_LINK_DIR)/fuzz/fuzz_link.c $(FW_LINK_SRCS) $(FW_LINK_HDRS)
 	@mkdir -p $(@D)
