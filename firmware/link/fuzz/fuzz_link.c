@@ -5,7 +5,9 @@
  * records (port 13, channel 2: LINK_FRAMES.md) go to the reassembler; the others are skipped.
  * Checked: at most two errors per packet, every message within the sizes of §3 and §4, every
  * error reported by link_tx_error, and every UWB frame through the DUT's encoder
- * (link_tx_uwb) and back through link_frame_rebuild byte for byte. */
+ * (link_tx_uwb) and back through link_frame_rebuild byte for byte, a version-3 UWB_RX_DELTA's
+ * rebuilt frame (against the receiver's references, §3.2) included; a delta refused for want of a
+ * reference (NO_REF) never yields a message. */
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
@@ -105,6 +107,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     link_rx_feed(&rx, &data[i + 1], n - 1, &res);
     i += n;
     check(res.nerr <= 2);
+    for (uint8_t k = 0; k < res.nerr; k++) {
+      check(res.err[k].code != LINK_E_NO_REF || (!res.has_msg && res.err[k].rx_type == LINK_T_UWB_RX_DELTA));
+    }
     for (uint8_t k = 0; k < res.nerr; k++) {
       link_tx_error(&tx, &res.err[k]);
     }

@@ -67,6 +67,60 @@ static const char *V_TDOA_FRAME =
   "41dc000000ff0000000000cfbc030000000000cfbc"
   "3009443322110300" "85ddccbbaa238101" "0604030201028708" "07060500" "81f0010000c03f000000c00000803e";
 
+/* §8 vectors 10 and 11 (version 3): vector 4's frame is anchor 3's reference; its next frame as one
+ * UWB_RX_DELTA packet, and the one after (position moved) as two. */
+static const char *V_DELTA = "14 ca 1a 03 1f 00 b4 c4 04 00 00 b4 c4 04 12 00 b0 c4 04 10 00 b8 c4 04 1e 00 a0 c4 04";
+static const char *V_DELTA_FRAME =
+  "41dc000000ff0000000000cfbc030000000000cfbc300a44e7e615030086dd7c80af2581010704bbc605028808a7ca09fe80"
+  "f0010000c03f000000c00000803e";
+static const char *V_MOVED_1 =
+  "14 cb 26 03 1e 00 b4 c4 04 00 00 b4 c4 04 10 00 b0 c4 04 10 00 b8 c4 04 10 00 a0 c4 04 00";
+static const char *V_MOVED_2 = "7f cc 00 00 40 00 00 00 c0 00 00 80 3e";
+static const char *V_MOVED_FRAME =
+  "41dc000000ff0000000000cfbc030000000000cfbc300b449bab1a030087dd2c45b42581010804738b0a028908478f0efe80"
+  "f00100000040000000c00000803e";
+
+static void test_golden_compact(void)
+{
+  link_rx_t rx;
+  uint8_t want[LINK_FRAME_MAX];
+  size_t want_len;
+  link_rx_init(&rx);
+  link_rx_result_t r = feed_hex(&rx, "01 c7 02 40 00 00"); /* HELLO, caps COMPACT */
+  CHECK(r.has_msg && r.nerr == 0 && r.msg.caps == LINK_CAP_COMPACT);
+  r = feed_hex(&rx, V_DELTA); /* no reference yet: refused, never rebuilt */
+  CHECK(!r.has_msg && r.nerr == 2 && r.err[0].code == LINK_E_SEQ_GAP && r.err[1].code == LINK_E_NO_REF);
+
+  r = feed_hex(&rx, "01 c7 02 40 00 00");
+  r = feed_hex(&rx, V_TDOA_1);
+  r = feed_hex(&rx, V_TDOA_2);
+  CHECK(r.has_msg && r.nerr == 0);
+  r = feed_hex(&rx, V_DELTA);
+  want_len = unhex(V_DELTA_FRAME, want);
+  CHECK(r.has_msg && r.nerr == 0 && r.msg.kind == LINK_MSG_UWB && r.msg.type == LINK_T_UWB_RX_DELTA);
+  CHECK_EQ(r.msg.rx_ticks, 0x04C4B3FFull);
+  CHECK_EQ(r.msg.dt_us, 0);
+  CHECK(r.msg.len == want_len && memcmp(r.msg.data, want, want_len) == 0);
+  r = feed_hex(&rx, V_MOVED_1);
+  CHECK(!r.has_msg && r.nerr == 0);
+  r = feed_hex(&rx, V_MOVED_2);
+  want_len = unhex(V_MOVED_FRAME, want);
+  CHECK(r.has_msg && r.nerr == 0 && r.msg.rx_ticks == 0x098967FFull);
+  CHECK(r.msg.len == want_len && memcmp(r.msg.data, want, want_len) == 0);
+
+  /* Any error drops every reference: the same delta is refused after a stale packet. */
+  r = feed_hex(&rx, "02 c0 40 42 0f 00 00 00 00 00");
+  CHECK(r.nerr == 1 && r.err[0].code == LINK_E_SEQ_STALE);
+  r = feed_hex(&rx, "14 cd 1a 03 1f 00 b4 c4 04 00 00 b4 c4 04 12 00 b0 c4 04 10 00 b8 c4 04 1e 00 a0 c4 04");
+  CHECK(!r.has_msg && r.nerr == 1 && r.err[0].code == LINK_E_NO_REF);
+  /* A body shorter than its fields, with a reference: MALFORMED. */
+  r = feed_hex(&rx, "01 c7 02 40 00 00");
+  r = feed_hex(&rx, V_TDOA_1);
+  r = feed_hex(&rx, V_TDOA_2);
+  r = feed_hex(&rx, "14 ca 0b 03 1f 00 b4 c4 04 00 00 b4 c4 04");
+  CHECK(!r.has_msg && r.nerr == 1 && r.err[0].code == LINK_E_MALFORMED);
+}
+
 static void test_golden_downstream(void)
 {
   link_rx_t rx;
@@ -416,6 +470,7 @@ int main(void)
 {
   test_crc32();
   test_golden_downstream();
+  test_golden_compact();
   test_golden_upstream();
   test_upstream_fragmentation();
   test_reassembly_faults();
