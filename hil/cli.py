@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The ``hil`` command: run, record, profile, replay, report, budgets, recover, list."""
+"""The ``hil`` command: run, record, profile, replay, report, budgets, recover, list, linkbudget."""
 
 from __future__ import annotations
 
@@ -19,11 +19,12 @@ from emulator.errors import FixtureError
 from emulator.scenario import load_scenario
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, applicable, load_budget_dir
 from hil.budgets.table import format_table
-from hil.dut.base import DutError
+from hil.dut.base import DutError, LiveKind
 from hil.dut.registry import KINDS, NONE, SITL, resolve
 from hil.dut.replay import ReplayDut
 from hil.dut.sitl import BINARY, REPO, build_id, check_binary
 from hil.dut.world_only import run_world_only
+from hil.link import capacity
 from hil.link.capacity import LinkCapacityError
 from hil.link.formation_table import TableError
 from hil.live import DEFAULT_HOST, DEFAULT_PORT, LivePublisher, is_loopback
@@ -32,7 +33,7 @@ from hil.recording import RecordingError, install_sigterm_handler
 from hil.recording.recover import recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
-from hil.runner import SCENARIO_DIR, RunOptions, judged_runs, prepare, run_scenario, summary
+from hil.runner import LOG_BLOCKS, SCENARIO_DIR, WINDOW_S, RunOptions, judged_runs, prepare, run_scenario, summary
 
 PROGRESS_PERIOD_S = 5.0
 """Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
@@ -213,6 +214,38 @@ def _cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_linkbudget(args: argparse.Namespace) -> int:
+    """The need of each variant per link, in link-frame versions 2 and 3, against each link's capacity."""
+    log_hz = sum(1000.0 / period for period, _ in LOG_BLOCKS.values())
+    links: dict[str, tuple[capacity.Link, bool]] = {}
+    for kind in KINDS:
+        if isinstance(kind, LiveKind):
+            link = kind.link
+            lockstep = "lockstep" in kind.features or links.get(link.name, (link, False))[1]
+            links[link.name] = (link, lockstep)
+    head = (f"{'link':<8} {'timing':<9} {'frames':<6} {'down/s':>7} {'up/s':>6} {'total/s':>8} {'B down/s':>9} "
+            f"{'B up/s':>7} {'carries':>8}  fits")
+    for variant in _variants(args.scenario, args.variant):
+        sc = load_scenario(args.scenario, variant)
+        n = len(sc.anchors.anchors)
+        print(f"{sc.name}{f' ({variant})' if variant else ''}: {n} anchors, {len(sc.emulated)} emulated "
+              f"neighbours' P2P at {sc.p2p.rate_hz if sc.p2p.policy == 'rate' else capacity.THESIS_P2P_HZ:g} Hz, "
+              f"DUT mode {sc.dut.mode}; {log_hz:g} log samples/s; packets and payload bytes per second")
+        print(head)
+        for link, lockstep in links.values():
+            for version in (2, 3):
+                need = capacity.needed(sc, link, WINDOW_S if lockstep else None, log_hz, capacity.dut_tx_hz(sc),
+                                       version)
+                fits = {None: "not judged", True: "yes", False: "NO"}[need.fits]
+                have = "-" if link.capacity is None else f"{link.capacity:.0f}"
+                print(f"{link.name:<8} {'lockstep' if lockstep else 'real time':<9} {f'v{version}':<6} "
+                      f"{need.down:7.0f} {need.up:6.0f} {need.total:8.0f} {need.bytes_down:9.0f} "
+                      f"{need.bytes_up:7.0f} {have:>8}  {fits}")
+        default = ", ".join(f"{link.name} v{capacity.link_version(link)}" for link, _ in links.values())
+        print(f"  (the bench speaks: {default}; v3 needs a DUT that announces COMPACT)")
+    return 0
+
+
 PIN_FILE = "crazyflie_firmware.commit"
 """The pinned crazyflie-firmware commit, beside this module (firmware/crazyflie_firmware.mk reads it too)."""
 
@@ -307,6 +340,11 @@ def build_parser() -> argparse.ArgumentParser:
     rec.add_argument("--out", help="output path (default: <name>.recovered.mcap)")
     rec.add_argument("--overwrite", action="store_true", help="replace an existing output file")
     rec.set_defaults(func=_cmd_recover)
+
+    budget = sub.add_parser("linkbudget", help="the link need of a scenario per link, link frames v2 and v3")
+    budget.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
+    budget.add_argument("--variant", help="only this variant")
+    budget.set_defaults(func=_cmd_linkbudget)
 
     listing = sub.add_parser("list", help="the scenarios (descriptions, variants, budgets) and the DUT kinds")
     listing.add_argument("--budget-dir", default=str(DEFAULT_BUDGET_DIR), help="budget TOML directory")

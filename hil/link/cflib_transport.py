@@ -67,7 +67,7 @@ class AppLink:
     """Sends bench-to-DUT link frames and collects the DUT's frames, over cflib (a
     :class:`~hil.link.port.FrameLink`)."""
 
-    def __init__(self, cf: Any) -> None:
+    def __init__(self, cf: Any, compact: bool | None = None) -> None:
         self._cf = cf
         self._sender = lf.Sender()
         self._reassembler = lf.Reassembler(lf.UP)
@@ -79,6 +79,9 @@ class AppLink:
         self.rcvbuf_bytes = _enlarge_udp_buffer(cf)
         self._datagram = _datagram_sender(cf)
         """The UDP link's receive buffer in bytes after enlarging it (0: not a UDP link)."""
+        self.compact_wanted = self.rcvbuf_bytes == 0 if compact is None else compact
+        """Ask for link-frame version 3 (Cap.COMPACT) in HELLO: by default on every link but UDP
+        (radio, USB: packets are scarce; cf-sitl over UDP keeps version 2 byte for byte)."""
         cf.appchannel.packet_received.add_callback(self._on_packet)
 
     def close(self) -> None:
@@ -145,10 +148,18 @@ class AppLink:
 
     def hello(self, caps: int = 0, lockstep: bool = False, timeout: float = 10.0) -> lf.HelloAck:
         at = self.mark()
-        self.send(lf.Hello(caps=caps, lockstep=lockstep))
+        want = caps | (int(lf.Cap.COMPACT) if self.compact_wanted else 0)
+        self._sender.compact = False
+        self.send(lf.Hello(caps=want, lockstep=lockstep))
         ack = self.wait_for(lf.HelloAck, at, timeout)
         self.now_us = ack.now_us
+        self._sender.compact = bool(want & ack.caps & lf.Cap.COMPACT)
         return ack
+
+    @property
+    def compact(self) -> bool:
+        """Version 3 in use: both sides announced Cap.COMPACT in the latest HELLO / HELLO_ACK."""
+        return self._sender.compact
 
     def advance(self, t_us: int, timeout: float = 10.0) -> lf.Ack:
         """ADVANCE and its ACK; every DUT frame and log packet up to t arrived before it."""
