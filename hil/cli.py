@@ -33,7 +33,16 @@ from hil.recording import RecordingError, install_sigterm_handler
 from hil.recording.recover import recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
-from hil.runner import LOG_BLOCKS, SCENARIO_DIR, WINDOW_S, RunOptions, judged_runs, prepare, run_scenario, summary
+from hil.runner import (
+    LOG_BLOCKS,
+    SCENARIO_DIR,
+    WINDOW_S,
+    RunOptions,
+    judged_runs,
+    prepare,
+    run_scenario,
+    summary,
+)
 
 PROGRESS_PERIOD_S = 5.0
 """Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
@@ -223,19 +232,18 @@ def _cmd_linkbudget(args: argparse.Namespace) -> int:
             link = kind.link
             lockstep = "lockstep" in kind.features or links.get(link.name, (link, False))[1]
             links[link.name] = (link, lockstep)
-    head = (f"{'link':<8} {'timing':<9} {'frames':<6} {'down/s':>7} {'up/s':>6} {'total/s':>8} {'B down/s':>9} "
-            f"{'B up/s':>7} {'carries':>8}  fits")
+    head = (f"{'link':<8} {'timing':<9} {'frames':<6} {'down/s':>7} {'up/s':>6} {'total/s':>8} "
+            f"{'B down/s':>9} {'B up/s':>7} {'carries':>8}  fits")
     for variant in _variants(args.scenario, args.variant):
         sc = load_scenario(args.scenario, variant)
-        n = len(sc.anchors.anchors)
+        n, p2p_hz = len(sc.anchors.anchors), capacity.dut_tx_hz(sc)
         print(f"{sc.name}{f' ({variant})' if variant else ''}: {n} anchors, {len(sc.emulated)} emulated "
-              f"neighbours' P2P at {sc.p2p.rate_hz if sc.p2p.policy == 'rate' else capacity.THESIS_P2P_HZ:g} Hz, "
+              f"neighbours' P2P at {p2p_hz:g} Hz, "
               f"DUT mode {sc.dut.mode}; {log_hz:g} log samples/s; packets and payload bytes per second")
         print(head)
         for link, lockstep in links.values():
             for version in (2, 3):
-                need = capacity.needed(sc, link, WINDOW_S if lockstep else None, log_hz, capacity.dut_tx_hz(sc),
-                                       version)
+                need = capacity.needed(sc, link, WINDOW_S if lockstep else None, log_hz, p2p_hz, version)
                 fits = {None: "not judged", True: "yes", False: "NO"}[need.fits]
                 have = "-" if link.capacity is None else f"{link.capacity:.0f}"
                 print(f"{link.name:<8} {'lockstep' if lockstep else 'real time':<9} {f'v{version}':<6} "

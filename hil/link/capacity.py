@@ -84,8 +84,8 @@ class LinkLoad:
         """One line with the numbers (recordings keep it as the bench metadata ``link_budget``)."""
         have = "no capacity figure" if self.capacity is None else f"carries about {self.capacity:.0f}"
         frames = f", link frames v{self.version}" if self.version != LINK_VERSION else ""
-        return (f"link budget ({self.link}{frames}): needs {self.total:.0f} CRTP packets/s (down {self.down:.0f}, "
-                f"up {self.up:.0f}); the link {have}")
+        return (f"link budget ({self.link}{frames}): needs {self.total:.0f} CRTP packets/s "
+                f"(down {self.down:.0f}, up {self.up:.0f}); the link {have}")
 
 
 def anchor_packets(anchors: int) -> int:
@@ -122,7 +122,8 @@ def measured_anchor_packets(scenario: Scenario, version: int = LINK_VERSION_COMP
         for r in world.advance(k * 0.01):
             if frame_form(r.frame) is Form.TDOA3:
                 packets = sender.uwb_rx(r.frame, r.rx_ticks, 0)
-                frames, total, nbytes = frames + 1, total + len(packets), nbytes + sum(len(p) for p in packets)
+                frames, total = frames + 1, total + len(packets)
+                nbytes += sum(len(p) for p in packets)
     if frames == 0:
         return _frame_cost(encode(UwbRx(_longest_frame(len(scenario.anchors.anchors)), 0, 0), 0))
     return AnchorCost(total / frames, nbytes / frames)
@@ -176,5 +177,5 @@ def check(load: LinkLoad) -> None:
                                 "rates, throttle fc.p2pTxRate, or use a faster link")
 
 
-__all__ = ["RADIO", "SERIAL", "UDP", "USB", "AnchorCost", "Link", "LinkCapacityError", "LinkLoad", "anchor_packets",
-           "check", "dut_tx_hz", "link_version", "measured_anchor_packets", "needed"]
+__all__ = ["RADIO", "SERIAL", "UDP", "USB", "AnchorCost", "Link", "LinkCapacityError", "LinkLoad",
+           "anchor_packets", "check", "dut_tx_hz", "link_version", "measured_anchor_packets", "needed"]

@@ -404,7 +404,8 @@ def delta_body(cur: Tdoa3Ref, ref: Tdoa3Ref, dt_us: int) -> bytes | None:
         return None
     rx_delta = (cur.rx_ticks - ref.rx_ticks) % (1 << 40)
     same_ids = [e[0] for e in cur.entries] == [e[0] for e in ref.entries]
-    shorts = [_short_entry(c, r) for c, r in zip(cur.entries, ref.entries, strict=False)] if same_ids else [None]
+    pairs = zip(cur.entries, ref.entries, strict=True) if same_ids else ()
+    shorts = [_short_entry(c, r) for c, r in pairs] if same_ids else [None]
     short = all(code is not None for code in shorts)
     ctl = ((_CTL_POSITION if cur.position == ref.position else 0) | (_CTL_RX_DELTA if rx_delta <= _MASK32 else 0)
            | (_CTL_IDS if same_ids else 0) | (_CTL_SHORT if short else 0) | (dseq << 4))
@@ -728,7 +729,8 @@ class Reassembler:
         if t == T.CONT:
             return self._cont(out, packet, expected)
         base = _UWB_BASE[self.direction]
-        is_start = base <= t <= base + Form.TDOA3 or (t in (T.TABLE, T.UWB_RX_DELTA) and self.direction == DOWN)
+        down_start = t in (T.TABLE, T.UWB_RX_DELTA) and self.direction == DOWN
+        is_start = base <= t <= base + Form.TDOA3 or down_start
         if not is_start and t not in singles:
             self._error(out, ErrorCode.UNKNOWN_TYPE, t, expected, seq)
             return out

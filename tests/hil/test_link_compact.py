@@ -24,7 +24,8 @@ SCENARIOS = sorted(p.stem for p in (REPO / "fixtures" / "scenarios").glob("*.tom
 SECONDS = 2.0
 
 
-def _tdoa3(seq: int, tx: int, remotes: list[tuple[int, int, int, int | None]], pos: tuple[float, float, float]) -> bytes:
+def _tdoa3(seq: int, tx: int, remotes: list[tuple[int, int, int, int | None]],
+           pos: tuple[float, float, float]) -> bytes:
     body = bytes([0x30, seq]) + struct.pack("<I", tx) + bytes([len(remotes)])
     for anchor, rseq, rx, tof in remotes:
         body += bytes([anchor, rseq | (0x80 if tof is not None else 0)]) + struct.pack("<I", rx)
@@ -33,7 +34,8 @@ def _tdoa3(seq: int, tx: int, remotes: list[tuple[int, int, int, int | None]], p
 
 
 # §8 vector 4's frame, and the next one of anchor 3 (seq 10, every remote one packet later).
-FIRST = _tdoa3(9, 0x11223344, [(0, 5, 0xAABBCCDD, 0x8123), (1, 6, 0x01020304, None), (2, 7, 0x05060708, 0x8100)],
+FIRST = _tdoa3(9, 0x11223344,
+               [(0, 5, 0xAABBCCDD, 0x8123), (1, 6, 0x01020304, None), (2, 7, 0x05060708, 0x8100)],
                (1.5, -2.0, 0.25))
 SECOND = _tdoa3(10, 0x11223344 + 0x04C4B400,
                 [(0, 6, 0xAABBCCDD + 0x04C4B000, 0x8125), (1, 7, 0x01020304 + 0x04C4B800, None),
@@ -92,8 +94,8 @@ def test_a_v2_sender_never_sends_deltas() -> None:
 def link_rebuild() -> Path:
     if shutil.which("make") is None or shutil.which("gcc") is None:
         pytest.skip("make or gcc is not installed: the DUT's receiver cannot be built")
-    done = subprocess.run(["make", "-s", "build/fw/link/link_rebuild"], cwd=REPO, capture_output=True, text=True,
-                          check=False)
+    done = subprocess.run(["make", "-s", "build/fw/link/link_rebuild"], cwd=REPO, capture_output=True,
+                          text=True, check=False)
     if done.returncode != 0:
         pytest.fail(f"building link_rebuild failed:\n{done.stdout}\n{done.stderr}")
     return REBUILD
@@ -112,7 +114,8 @@ def _dut_side(binary: Path, packets: list[bytes]) -> list[lf.UwbRx | lf.RxError]
             continue
         n = out[i + 1]
         frame, stamp = out[i + 2 : i + 2 + n], out[i + 2 + n : i + 10 + n]
-        events.append(lf.UwbRx(frame, int.from_bytes(stamp[:5], "little"), int.from_bytes(stamp[5:], "little")))
+        stamp_rx, dt_us = int.from_bytes(stamp[:5], "little"), int.from_bytes(stamp[5:], "little")
+        events.append(lf.UwbRx(frame, stamp_rx, dt_us))
         i += 10 + n
     return events
 

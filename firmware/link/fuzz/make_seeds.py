@@ -4,7 +4,8 @@
 
 Usage: ``python firmware/link/fuzz/make_seeds.py <dir>``. The link frames come from the bench's
 own encoder (``hil.link.frames``), so the seeds follow the specification. ``lockstep`` is a
-session of link frames on the app channel; ``compact`` one of version 3 (UWB_RX_DELTA, §3.2); ``connect`` is what cflib sends on connecting, the way
+session of link frames on the app channel; ``compact`` one of version 3 (UWB_RX_DELTA, §3.2);
+``connect`` is what cflib sends on connecting, the way
 into cf-sitl's other ports (``fuzz_link`` skips it).
 """
 
@@ -59,7 +60,8 @@ def seeds() -> dict[str, bytes]:
     compact = lf.Sender(compact=True)
     packets = compact.packets(lf.Hello(caps=int(lf.Cap.COMPACT)))
     for k in range(4):  # anchor 3's frames: a key frame, then deltas (the last one with a new position)
-        remotes = [(0, 5 + k, 0xAABBCCDD + k * 0x04C4B000, 0x8123 + k), (1, 6 + k, 0x01020304 + k * 0x04C4B800, None)]
+        remotes = [(0, 5 + k, 0xAABBCCDD + k * 0x04C4B000, 0x8123 + k),
+                   (1, 6 + k, 0x01020304 + k * 0x04C4B800, None)]
         frame = pack_frame(3, 9 + k, 0x11223344 + k * 0x04C4B400, remotes, (1.5, -2.0, 0.25 * (k // 3)))
         packets += compact.packets(lf.UwbRx(frame, (0xFFFFFFFFFF + k * 0x04C4B400) % (1 << 40), 100 * k))
     return {"connect": connect, "lockstep": lockstep, "compact": _app(packets)}
