@@ -82,7 +82,9 @@ def test_the_scenario_tests_run_each_judged_variant_with_a_readable_id(pytester:
                                            "--scenario", "ral_drift")
     assert [line.split("::")[1] for line in chosen.outlines if "::" in line] == [
         "test_live[ral_drift/with_ral]", "test_live[ral_drift/without_ral]",
-        "test_recorded[ral_drift/with_ral]", "test_recorded[ral_drift/without_ral]"]
+        "test_live[ral_drift/hw_with_ral]",
+        "test_recorded[ral_drift/with_ral]", "test_recorded[ral_drift/without_ral]",
+        "test_recorded[ral_drift/hw_with_ral]"]
 
 
 def test_replayed_budgets_are_tabled_and_provenance_goes_to_junit(pytester: pytest.Pytester) -> None:
