@@ -408,7 +408,8 @@ def delta_body(cur: Tdoa3Ref, ref: Tdoa3Ref, dt_us: int) -> bytes | None:
     shorts = [_short_entry(c, r) for c, r in pairs] if same_ids else [None]
     short = all(code is not None for code in shorts)
     ctl = dseq << 4 | (_CTL_POSITION if cur.position == ref.position else 0)
-    ctl |= (_CTL_RX_DELTA if rx_delta <= _MASK32 else 0) | (_CTL_IDS if same_ids else 0) | (_CTL_SHORT if short else 0)
+    ctl |= _CTL_RX_DELTA if rx_delta <= _MASK32 else 0
+    ctl |= (_CTL_IDS if same_ids else 0) | (_CTL_SHORT if short else 0)
     out = bytearray((cur.anchor_id, ctl))
     out += _le(rx_delta, 4) if ctl & _CTL_RX_DELTA else _le(cur.rx_ticks, 5)
     out += _varint(dt_us) + _le((cur.tx - ref.tx) & _MASK32, 4)
