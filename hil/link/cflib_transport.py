@@ -79,6 +79,8 @@ class AppLink:
         self.rcvbuf_bytes = _enlarge_udp_buffer(cf)
         self._datagram = _datagram_sender(cf)
         """The UDP link's receive buffer in bytes after enlarging it (0: not a UDP link)."""
+        self._dut_dropped_refs = False
+        """Set by the receive thread on an ERROR, read by the sending one (version 3 only)."""
         self.compact_wanted = self.rcvbuf_bytes == 0 if compact is None else compact
         """Ask for link-frame version 3 (Cap.COMPACT) in HELLO: by default on every link but UDP
         (radio, USB: packets are scarce; cf-sitl over UDP keeps version 2 byte for byte)."""
@@ -89,6 +91,8 @@ class AppLink:
 
     def _on_packet(self, data: bytes) -> None:
         out = self._reassembler.feed(bytes(data))
+        if any(isinstance(ev, lf.ErrorReport) for ev in out):
+            self._dut_dropped_refs = True  # the DUT empties its references on an error (LINK_FRAMES.md §3.2)
         with self._cond:
             self.events.extend(out)
             self._cond.notify_all()
@@ -98,7 +102,11 @@ class AppLink:
         return self._sender.packets(msg)
 
     def uwb_rx_packets(self, frame: bytes, rx_ticks: int, dt_us: int) -> list[bytes]:
-        """``packets(UwbRx(frame, rx_ticks, dt_us))``, without building the message (the bench's hot path)."""
+        """``packets(UwbRx(frame, rx_ticks, dt_us))``, without building the message (the bench's hot path).
+        After an ERROR from the DUT the next frame of each anchor goes in full (version 3)."""
+        if self._dut_dropped_refs:
+            self._dut_dropped_refs = False
+            self._sender.forget()
         return self._sender.uwb_rx(frame, rx_ticks, dt_us)
 
     def send_packets(self, packets: Sequence[bytes]) -> None:

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """HIL link frames, bench side: the Python half of ``firmware/LINK_FRAMES.md`` (section numbers
-below refer to it; ``firmware/sitl/linkframe.c`` is the DUT half).
+below refer to it; ``firmware/link/linkframe.c`` is the DUT half).
 
 - Messages are frozen dataclasses, one per frame type.
 - :class:`Sender` numbers and fragments messages into app-channel payloads (<= 30 bytes).

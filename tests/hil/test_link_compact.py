@@ -2,7 +2,7 @@
 """Link-frame version 3 (firmware/LINK_FRAMES.md §3.2): TDoA3 anchor frames delta-coded against the
 previous one of the same anchor. The golden vectors of §8 (10, 11), the round trip of every shipped
 scenario's real frames (``emulator.world``) through the bench's encoder and the DUT's C receiver
-(``build/fw/link/link_rebuild``), byte for byte, and the recovery after a loss."""
+(``build/fw/link/link_rebuild``), byte for byte, the recovery after a loss, and AppLink's negotiation."""
 
 from __future__ import annotations
 
@@ -10,17 +10,24 @@ import shutil
 import struct
 import subprocess
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
+from cflib.crtp.crtpstack import CRTPPacket
+from cflib.utils.callbacks import Caller
 
 from emulator.codecs.mac import anchor_header_bytes
 from emulator.scenario import load_scenario
 from emulator.world import Reception, World
 from hil.link import frames as lf
+from hil.link.cflib_transport import AppLink
 
 REPO = Path(__file__).resolve().parents[2]
 REBUILD = REPO / "build" / "fw" / "link" / "link_rebuild"
 SCENARIOS = sorted(p.stem for p in (REPO / "fixtures" / "scenarios").glob("*.toml"))
+RUNS = [(name, None) for name in SCENARIOS] + [("lps_static", "hw"), ("ral_drift", "hw_with_ral"),
+                                                ("profile", "n5_hybrid_a4_thesis")]
+"""Every scenario's base, the 4-anchor variants made for the radio, the profile's densest 4-anchor cell."""
 SECONDS = 2.0
 
 
@@ -120,8 +127,8 @@ def _dut_side(binary: Path, packets: list[bytes]) -> list[lf.UwbRx | lf.RxError]
     return events
 
 
-def _frames(name: str) -> list[Reception]:
-    sc = load_scenario(name)
+def _frames(name: str, variant: str | None = None) -> list[Reception]:
+    sc = load_scenario(name, variant)
     world = World(sc)
     out: list[Reception] = []
     for k in range(1, round(SECONDS / 0.01) + 1):
@@ -129,12 +136,13 @@ def _frames(name: str) -> list[Reception]:
     return out
 
 
-@pytest.mark.parametrize("name", SCENARIOS)
-def test_every_scenarios_frames_round_trip_byte_exact(name: str, link_rebuild: Path) -> None:
+@pytest.mark.parametrize(("name", "variant"), RUNS)
+def test_every_scenarios_frames_round_trip_byte_exact(name: str, variant: str | None,
+                                                     link_rebuild: Path) -> None:
     """Property: every frame the DUT receives in the scenario, encoded with version 3 on the bench
     and rebuilt by the DUT's C receiver (and by the bench's mirror of it), is the original frame,
     with its stamp and dt; and version 3 takes fewer packets than version 2."""
-    frames = _frames(name)
+    frames = _frames(name, variant)
     sender, packets = _compact_sender()
     v2 = lf.Sender()
     v2_count = 0
@@ -167,3 +175,31 @@ def test_a_lost_packet_costs_frames_never_a_wrong_one(link_rebuild: Path) -> Non
     assert len(rebuilt) > len(frames) - 8 * lf.KEY_INTERVAL
     tail = events[-20:]
     assert all(isinstance(e, lf.UwbRx) for e in tail)
+
+
+class _RadioCrazyflie(SimpleNamespace):
+    """A cflib Crazyflie on a non-UDP link whose DUT answers HELLO with ``caps``."""
+
+    def __init__(self, caps: int) -> None:
+        super().__init__(link=None, appchannel=SimpleNamespace(packet_received=Caller()), sent=[], caps=caps)
+
+    def send_packet(self, pk: CRTPPacket) -> None:
+        self.sent.append(bytes(pk.data))
+        if pk.data[0] == lf.T.HELLO:
+            ack = lf.encode(lf.HelloAck(2, self.caps, False, 0x26, 0), 0)[0]
+            self.appchannel.packet_received.call(ack)
+
+
+@pytest.mark.parametrize(("caps", "compact"), [(int(lf.Cap.COMPACT), True), (0, False)])
+def test_applink_speaks_version_3_only_when_the_dut_announces_it(caps: int, compact: bool) -> None:
+    cf = _RadioCrazyflie(caps)
+    link = AppLink(cf)
+    link.hello(caps=int(lf.Cap.SETPOINT), timeout=1.0)
+    assert cf.sent[0][3] & lf.Cap.COMPACT  # asked for, off UDP
+    assert link.compact is compact
+    second = [link.uwb_rx_packets(FIRST, 1, 0), link.uwb_rx_packets(SECOND, 2, 0)][1]
+    assert (second[0][0] == lf.T.UWB_RX_DELTA) is compact
+    if compact:  # an ERROR from the DUT: it dropped its references, the next frame goes in full
+        error = lf.ErrorReport(lf.ErrorCode.SEQ_GAP, 0x7F, 3, 5, 1)
+        cf.appchannel.packet_received.call(lf.encode(error, 1)[0])
+        assert link.uwb_rx_packets(FIRST, 3, 0)[0][0] == 0x13
