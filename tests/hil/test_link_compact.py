@@ -6,6 +6,7 @@ scenario's real frames (``emulator.world``) through the bench's encoder and the 
 
 from __future__ import annotations
 
+import random
 import shutil
 import struct
 import subprocess
@@ -203,3 +204,22 @@ def test_applink_speaks_version_3_only_when_the_dut_announces_it(caps: int, comp
         error = lf.ErrorReport(lf.ErrorCode.SEQ_GAP, 0x7F, 3, 5, 1)
         cf.appchannel.packet_received.call(lf.encode(error, 1)[0])
         assert link.uwb_rx_packets(FIRST, 3, 0)[0][0] == 0x13
+
+
+def test_the_dut_and_the_bench_mirror_agree_on_corrupted_deltas(link_rebuild: Path) -> None:
+    """Differential: real delta packets with random bytes changed give the same frames and the
+    same errors in firmware/link's C receiver and in the bench's DOWN Reassembler."""
+    sender, packets = _compact_sender()
+    for r in _frames("ral_drift")[:600]:
+        packets += sender.uwb_rx(r.frame, r.rx_ticks, 0)
+    rng = random.Random(1)
+    for _ in range(25):
+        corrupt = [bytearray(p) for p in packets]
+        for _ in range(5):
+            p = corrupt[rng.randrange(1, len(corrupt))]
+            if p[0] in (lf.T.UWB_RX_DELTA, lf.T.CONT):
+                p[rng.randrange(2, len(p))] = rng.randrange(256)
+        sent = [bytes(p) for p in corrupt]
+        mirror = lf.Reassembler(lf.DOWN)
+        expected = [e for p in sent for e in mirror.feed(p) if isinstance(e, lf.UwbRx | lf.RxError)]
+        assert _dut_side(link_rebuild, sent) == expected
