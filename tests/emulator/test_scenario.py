@@ -32,7 +32,7 @@ def test_ral_drift_is_the_thesis_experiment() -> None:
     with_ral = load_scenario("ral_drift", "with_ral")
     without = load_scenario("ral_drift", "without_ral")
     assert with_ral.variants == ("with_ral", "without_ral", "hw_with_ral")
-    hw = load_scenario("ral_drift", "hw_with_ral")  # for a Crazyflie on the radio (firmware/LINK_FRAMES.md §7)
+    hw = load_scenario("ral_drift", "hw_with_ral")  # a Crazyflie on the radio (firmware/LINK_FRAMES.md §7)
     assert hw.dut.ral and len(hw.anchors.anchors) == 4 and hw.p2p.rate_hz == 10.0
     assert with_ral.dut.index == 4 and with_ral.dut.name == "0x26"
     assert with_ral.dut.ral and not without.dut.ral
