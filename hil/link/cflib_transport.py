@@ -63,10 +63,13 @@ class AppLink(PacketLink):
     """Sends bench-to-DUT link frames and collects the DUT's frames, over cflib (a
     :class:`~hil.link.port.FrameLink`)."""
 
-    def __init__(self, cf: Any) -> None:
-        super().__init__()
+    def __init__(self, cf: Any, compact: bool | None = None) -> None:
+        """``compact``: ask for link-frame version 3 in HELLO; by default on every link but UDP
+        (radio, USB: packets are scarce; cf-sitl over UDP keeps version 2 byte for byte)."""
         self._cf = cf
-        self.rcvbuf_bytes = _enlarge_udp_buffer(cf)
+        rcvbuf_bytes = _enlarge_udp_buffer(cf)
+        super().__init__(rcvbuf_bytes == 0 if compact is None else compact)
+        self.rcvbuf_bytes = rcvbuf_bytes
         """The UDP link's receive buffer in bytes after enlarging it (0: not a UDP link)."""
         self._datagram = _datagram_sender(cf)
         cf.appchannel.packet_received.add_callback(self._on_packet)

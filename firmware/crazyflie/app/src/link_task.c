@@ -53,7 +53,7 @@
 #define RX_WAIT_MS 1
 #define PENDING_MAX 4u
 #define STACK_CHECK_EVERY 256u
-#define BASE_CAPS (LINK_CAP_UWB_RX | LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT)
+#define BASE_CAPS (LINK_CAP_UWB_RX | LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT | LINK_CAP_COMPACT)
 #define RTT_UP_SIZE 1024u   /* LINK_FRAMES.md §10: ~10 ms of the heaviest scenario's upstream */
 #define RTT_DOWN_SIZE 512u  /* never loses: what does not fit waits in OpenOCD */
 
