@@ -10,7 +10,6 @@
 enum { LINK_CH_ECHO = 0, LINK_CH_SOURCE = 1 };
 enum { PLATFORM_CH_COMMAND = 0, PLATFORM_CH_VERSION = 1, PLATFORM_CH_APP = 2 };
 enum { VERSION_PROTOCOL = 0, VERSION_FIRMWARE = 1, VERSION_DEVICE_TYPE = 2 };
-enum { MEM_CMD_NBR = 1 };
 enum { SUP_CH_INFO = 0, SUP_CH_COMMAND = 1 };
 enum { SUP_GET_STATE_BITFIELD = 0x0C, SUP_ARM = 0x01, SUP_RECOVER = 0x02, SUP_RESPONSE = 0x80 };
 enum { SUP_BIT_CAN_BE_ARMED = 0, SUP_BIT_IS_ARMED = 1, SUP_BIT_CAN_FLY = 3 };
@@ -84,6 +83,19 @@ static void on_param_changed(void *ctx, uint16_t id)
   }
 }
 
+static void sitl_std_init(sitl_std_t *std)
+{
+  /* platform_defaults_cf2.h: PID_{ROLL,PITCH,YAW}_{KP,KI,KD,KFF}, and the same _RATE_ gains */
+  static const float attitude[12] = {6.0f, 3.0f, 0.0f, 0.0f, 6.0f, 3.0f, 0.0f, 0.0f, 6.0f, 1.0f, 0.35f, 0.0f};
+  static const float rate[12] = {250.0f, 500.0f, 2.5f, 0.0f, 250.0f, 500.0f, 2.5f, 0.0f,
+                                 120.0f, 16.7f, 0.0f, 0.0f};
+  memcpy(std->pid_attitude, attitude, sizeof(attitude));
+  memcpy(std->pid_rate, rate, sizeof(rate));
+  std->estimator = SITL_ESTIMATOR_KALMAN;
+  std->controller = 0;
+  std->vbat = SITL_NOMINAL_VBAT;
+}
+
 int sitl_init(sitl_t *s, uint8_t radio_id, uint32_t seed, crtp_sink_t out)
 {
   memset(s, 0, sizeof(*s));
@@ -93,6 +105,9 @@ int sitl_init(sitl_t *s, uint8_t radio_id, uint32_t seed, crtp_sink_t out)
     fc_rate_init(&s->tdoa_rates[i], FC_RATE_INTERVAL_MS);
   }
   sitl_evq_init(&s->queue);
+  sitl_body_init(&s->body);
+  sitl_mem_init(&s->mem);
+  sitl_std_init(&s->std);
   sitl_session_init(&s->session);
   link_rx_init(&s->link_rx);
   link_tx_init(&s->link_tx, link_emit, s);
@@ -127,6 +142,8 @@ static void handle_hello(sitl_t *s, const link_msg_t *m)
   s->frames_crc = 0;
   s->tx_since_hello = 0;
   s->lockstep = ok && (m->flags & LINK_HELLO_FLAG_LOCKSTEP) != 0;
+  s->bench = true;
+  sitl_body_init(&s->body); /* the bench's plant is in charge from now on */
   s->streams = ok ? (uint16_t)(m->caps & (LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT)) : 0u;
   s->window_base_us = s->now_us;
   link_tx_hello_ack(&s->link_tx, SITL_LINK_CAPS, s->lockstep ? LINK_HELLO_FLAG_LOCKSTEP : 0u,
@@ -263,20 +280,6 @@ static void handle_platform(sitl_t *s, const crtp_packet_t *rx)
   }
 }
 
-static void handle_mem(sitl_t *s, const crtp_packet_t *rx)
-{
-  if (rx->channel == 0 && rx->size >= 1 && rx->data[0] == MEM_CMD_NBR) {
-    crtp_packet_t pk;
-    crtp_init(&pk, CRTP_PORT_MEM, 0);
-    pk.data[0] = MEM_CMD_NBR;
-    pk.data[1] = 0; /* no memories */
-    pk.size = 2;
-    crtp_send(&s->out, &pk);
-  } else {
-    s->n.crtp_ignored++;
-  }
-}
-
 static void handle_supervisor(sitl_t *s, const crtp_packet_t *rx)
 {
   crtp_packet_t pk;
@@ -327,16 +330,40 @@ void sitl_handle(sitl_t *s, const crtp_packet_t *rx)
       sitl_param_handle(&s->param, rx, &s->out);
       break;
     case CRTP_PORT_MEM:
-      handle_mem(s, rx);
+      if (!sitl_mem_handle(&s->mem, rx, &s->out)) {
+        s->n.crtp_ignored++;
+      }
       break;
     case CRTP_PORT_SUPERVISOR:
       handle_supervisor(s, rx);
       break;
     default:
-      /* setpoints (3, 7), localization (6), console input and unknown ports: accepted silently */
-      s->n.crtp_ignored++;
+      if (sitl_body_port(rx) && !s->bench && !s->lockstep) {
+        sitl_body_handle(&s->body, rx, s->now_us, s->drone.est_pos, s->mem.traj, sizeof(s->mem.traj));
+      } else {
+        /* flight ports while a bench drives cf-sitl, console input and unknown ports */
+        s->n.crtp_ignored++;
+      }
       break;
   }
+}
+
+const float *sitl_shown_pos(sitl_t *s, uint64_t now_us)
+{
+  if (!s->body.active) {
+    return s->drone.est_pos;
+  }
+  sitl_body_advance(&s->body, s->mem.traj, sizeof(s->mem.traj), now_us);
+  return s->body.pos;
+}
+
+const float *sitl_shown_vel(sitl_t *s, uint64_t now_us)
+{
+  if (!s->body.active) {
+    return s->drone.est_vel;
+  }
+  sitl_body_advance(&s->body, s->mem.traj, sizeof(s->mem.traj), now_us);
+  return s->body.vel;
 }
 
 /* --- scheduler --- */
@@ -391,6 +418,8 @@ void sitl_run_until(sitl_t *s, uint64_t t_us)
 void sitl_link_lost(sitl_t *s, bool lockstep)
 {
   sitl_log_reset(&s->log);
+  sitl_body_init(&s->body);
+  s->bench = false;
   s->streams = 0;
   s->lockstep = lockstep;
 }

@@ -5,9 +5,15 @@
  * TOC (ids, CRC); cflib picks it up on the next connect.
  *
  * Log groups:
- *   stateEstimate  x, y, z (m), vx, vy, vz (m/s): EKF estimate, or the ideal feed (fc.posSource 1)
+ *   stateEstimate  x, y, z (m), vx, vy, vz (m/s): EKF estimate, or the ideal feed (fc.posSource 1);
+ *                  while the standalone body is active (commander.h: flight commands and no
+ *                  bench), the body's position and velocity
+ *   kalman         stateX/Y/Z: the same position (the Crazyflie's Kalman state names);
+ *                  varPX/PY/PZ: the position variances of cf-sitl's EKF (its P diagonal, m^2)
  *   stabilizer     roll, pitch, yaw (deg): the SITL body has no attitude dynamics; it is level
- *                  and holds heading 0 (the formation law commands yaw rate 0), so these are 0
+ *                  and holds heading 0 (the formation law commands yaw rate 0), so these are 0;
+ *                  yaw is the standalone body's heading while it is active
+ *   pm             vbat (V): a constant nominal battery (SITL_NOMINAL_VBAT), there is no battery
  *   fc             thesis rates (statsCnt, 500 ms) and what budgets need: setpoint velocity,
  *                  sequence and status, P2P-to-setpoint latency (us of DUT time, p99 resolution in
  *                  fc_stats.h), law execution times (us of host CPU time), event counters;
@@ -17,9 +23,12 @@
  *                  vx, vy, vz (world frame)
  *   tdoaEngine     stRx ... stMiss as rates over 500 ms; cc, tof, tdoa for logId / logOthrId
  *   sitl           SITL counters: frames by kind, EKF updates, radio events, TX, link errors,
- *                  injections dropped on a full queue, CRTP packets accepted without effect
+ *                  injections dropped on a full queue, CRTP packets accepted without effect,
+ *                  flight commands the standalone body acted on or refused, memory writes
  * Params: fc.* (docs/design.md §1; stored in the core's param struct, whose types they match),
- * kalman.* and tdoa3.stddev / tdoaEngine.* (Crazyflie names), sitl.*.
+ * kalman.* and tdoa3.stddev / tdoaEngine.* (Crazyflie names), sitl.*, and the standard groups of
+ * cflib's examples that drive nothing here (sitl_std_t in sitl.h): pid_attitude.*, pid_rate.*
+ * (the firmware's default gains), stabilizer.estimator / .controller.
  */
 #include "sitl_vars.h"
 
@@ -118,16 +127,43 @@ TDOA_RATE_GETTER(get_st_cc, SITL_ST_CC, stCc)
 TDOA_RATE_GETTER(get_st_hit, SITL_ST_HIT, stHit)
 TDOA_RATE_GETTER(get_st_miss, SITL_ST_MISS, stMiss)
 
+/* stateEstimate and kalman.state*: the standalone body while it is active, else the estimate. */
+#define SHOWN_GETTER(fn, which, axis)                                    \
+  static void fn(void *base, uint64_t now_us, void *out)                 \
+  {                                                                      \
+    put_float(out, which((sitl_t *)base, now_us)[axis]);                 \
+  }
+SHOWN_GETTER(get_x, sitl_shown_pos, 0)
+SHOWN_GETTER(get_y, sitl_shown_pos, 1)
+SHOWN_GETTER(get_z, sitl_shown_pos, 2)
+SHOWN_GETTER(get_vx, sitl_shown_vel, 0)
+SHOWN_GETTER(get_vy, sitl_shown_vel, 1)
+SHOWN_GETTER(get_vz, sitl_shown_vel, 2)
+
+static void get_yaw(void *base, uint64_t now_us, void *out)
+{
+  sitl_t *s = base;
+  (void)sitl_shown_pos(s, now_us); /* brings the body to now */
+  put_float(out, s->body.active ? s->body.yaw_deg : s->drone.attitude[2]);
+}
+
 const sitl_log_var_t sitl_log_vars[] = {
-  MEM("stateEstimate", "x", SITL_LOG_FLOAT, drone.est_pos[0]),
-  MEM("stateEstimate", "y", SITL_LOG_FLOAT, drone.est_pos[1]),
-  MEM("stateEstimate", "z", SITL_LOG_FLOAT, drone.est_pos[2]),
-  MEM("stateEstimate", "vx", SITL_LOG_FLOAT, drone.est_vel[0]),
-  MEM("stateEstimate", "vy", SITL_LOG_FLOAT, drone.est_vel[1]),
-  MEM("stateEstimate", "vz", SITL_LOG_FLOAT, drone.est_vel[2]),
+  FUN("stateEstimate", "x", SITL_LOG_FLOAT, get_x),
+  FUN("stateEstimate", "y", SITL_LOG_FLOAT, get_y),
+  FUN("stateEstimate", "z", SITL_LOG_FLOAT, get_z),
+  FUN("stateEstimate", "vx", SITL_LOG_FLOAT, get_vx),
+  FUN("stateEstimate", "vy", SITL_LOG_FLOAT, get_vy),
+  FUN("stateEstimate", "vz", SITL_LOG_FLOAT, get_vz),
+  FUN("kalman", "stateX", SITL_LOG_FLOAT, get_x),
+  FUN("kalman", "stateY", SITL_LOG_FLOAT, get_y),
+  FUN("kalman", "stateZ", SITL_LOG_FLOAT, get_z),
+  MEM("kalman", "varPX", SITL_LOG_FLOAT, drone.ekf.P[0][0]),
+  MEM("kalman", "varPY", SITL_LOG_FLOAT, drone.ekf.P[1][1]),
+  MEM("kalman", "varPZ", SITL_LOG_FLOAT, drone.ekf.P[2][2]),
   MEM("stabilizer", "roll", SITL_LOG_FLOAT, drone.attitude[0]),
   MEM("stabilizer", "pitch", SITL_LOG_FLOAT, drone.attitude[1]),
-  MEM("stabilizer", "yaw", SITL_LOG_FLOAT, drone.attitude[2]),
+  FUN("stabilizer", "yaw", SITL_LOG_FLOAT, get_yaw),
+  MEM("pm", "vbat", SITL_LOG_FLOAT, std.vbat),
   FUN("fc", "controlRate", SITL_LOG_FLOAT, get_control_rate),
   FUN("fc", "P2PRate", SITL_LOG_FLOAT, get_p2p_rate),
   FUN("fc", "rxRate", SITL_LOG_FLOAT, get_rx_rate),
@@ -183,6 +219,9 @@ const sitl_log_var_t sitl_log_vars[] = {
   MEM("sitl", "crtpRx", SITL_LOG_UINT32, n.crtp_rx),
   MEM("sitl", "crtpIgnored", SITL_LOG_UINT32, n.crtp_ignored),
   MEM("sitl", "foreignDropped", SITL_LOG_UINT32, session.foreign_dropped),
+  MEM("sitl", "bodyCmds", SITL_LOG_UINT32, body.commands),
+  MEM("sitl", "bodyRefused", SITL_LOG_UINT32, body.refused),
+  MEM("sitl", "memWrites", SITL_LOG_UINT32, mem.writes),
 };
 const uint16_t sitl_log_var_count = (uint16_t)(sizeof(sitl_log_vars) / sizeof(sitl_log_vars[0]));
 
@@ -210,7 +249,33 @@ static bool check_finite(const void *value)
   return isfinite(f);
 }
 
+/* stabilizer.estimator: the firmware's 0 (auto) .. 3 (UKF); .controller: 0 (auto) .. 5 (Lee). */
+static bool check_estimator(const void *value)
+{
+  return *(const uint8_t *)value <= 3u;
+}
+
+static bool check_controller(const void *value)
+{
+  return *(const uint8_t *)value <= 5u;
+}
+
 #define PAR(group, name, type, field, check) {{group, name, type}, AT(field), SIZE(field), check}
+
+/* The firmware's pid_attitude and pid_rate groups (attitude_pid_controller.c), gains only. */
+#define PID_ROWS(group, gains)                                                 \
+  PAR(group, "roll_kp", SITL_PARAM_FLOAT, gains[0], check_finite),           \
+  PAR(group, "roll_ki", SITL_PARAM_FLOAT, gains[1], check_finite),           \
+  PAR(group, "roll_kd", SITL_PARAM_FLOAT, gains[2], check_finite),           \
+  PAR(group, "roll_kff", SITL_PARAM_FLOAT, gains[3], check_finite),          \
+  PAR(group, "pitch_kp", SITL_PARAM_FLOAT, gains[4], check_finite),          \
+  PAR(group, "pitch_ki", SITL_PARAM_FLOAT, gains[5], check_finite),          \
+  PAR(group, "pitch_kd", SITL_PARAM_FLOAT, gains[6], check_finite),          \
+  PAR(group, "pitch_kff", SITL_PARAM_FLOAT, gains[7], check_finite),         \
+  PAR(group, "yaw_kp", SITL_PARAM_FLOAT, gains[8], check_finite),            \
+  PAR(group, "yaw_ki", SITL_PARAM_FLOAT, gains[9], check_finite),            \
+  PAR(group, "yaw_kd", SITL_PARAM_FLOAT, gains[10], check_finite),           \
+  PAR(group, "yaw_kff", SITL_PARAM_FLOAT, gains[11], check_finite)
 
 const sitl_param_var_t sitl_param_vars[] = {
   PAR("fc", "formationControl", SITL_PARAM_UINT8, drone.core.params.formation_control, NULL),
@@ -230,5 +295,9 @@ const sitl_param_var_t sitl_param_vars[] = {
   PAR("sitl", "radioId", SITL_PARAM_UINT8 | SITL_PARAM_RONLY, drone.radio_id, NULL),
   PAR("sitl", "ekfVelIn", SITL_PARAM_UINT8, drone.ekf_params.velocity_input, check_at_most_1),
   PAR("sitl", "ekfVelTau", SITL_PARAM_FLOAT, drone.ekf_params.velocity_tau_s, check_positive),
+  PAR("stabilizer", "estimator", SITL_PARAM_UINT8, std.estimator, check_estimator),
+  PAR("stabilizer", "controller", SITL_PARAM_UINT8, std.controller, check_controller),
+  PID_ROWS("pid_attitude", std.pid_attitude),
+  PID_ROWS("pid_rate", std.pid_rate),
 };
 const uint16_t sitl_param_var_count = (uint16_t)(sizeof(sitl_param_vars) / sizeof(sitl_param_vars[0]));

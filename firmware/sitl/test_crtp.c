@@ -431,7 +431,7 @@ static void test_dispatch(void)
   const uint8_t nbr[] = {1};
   rx = make(CRTP_PORT_MEM, 0, nbr, 1);
   sitl_handle(&s, &rx);
-  const uint8_t want_nbr[] = {1, 0};
+  const uint8_t want_nbr[] = {1, 1}; /* the trajectory memory (memsys.h) */
   CHECK(is(&c.pk[4], CRTP_PORT_MEM, 0, want_nbr, 2));
 
   const uint8_t bitfield[] = {0x0C};
@@ -449,7 +449,8 @@ static void test_dispatch(void)
   const uint8_t want_bits_armed[] = {0x8C, 0x0B, 0x00};
   CHECK(is(&c.pk[7], CRTP_PORT_SUPERVISOR, 0, want_bits_armed, 3));
 
-  /* setpoints (legacy on close_link, generic), localization: accepted without reply */
+  /* setpoints (legacy on close_link, generic stop) drive the standalone body (no bench), a
+   * localization packet it does not know is refused; none is answered */
   const uint8_t zeros[14] = {0};
   size_t before = c.n;
   rx = make(CRTP_PORT_SETPOINT, 0, zeros, 14);
@@ -459,7 +460,10 @@ static void test_dispatch(void)
   rx = make(CRTP_PORT_LOCALIZATION, 1, zeros, 3);
   sitl_handle(&s, &rx);
   CHECK_EQ(c.n, before);
-  CHECK_EQ(s.n.crtp_ignored, 3);
+  CHECK_EQ(s.n.crtp_ignored, 0);
+  CHECK(s.body.active);
+  CHECK_EQ(s.body.commands, 2);
+  CHECK_EQ(s.body.refused, 1);
 
   /* the real tables are valid and their names fit */
   CHECK(sitl_log_var_count > 50 && sitl_param_var_count >= 17);

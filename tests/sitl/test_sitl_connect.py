@@ -23,7 +23,9 @@ from .conftest import TIMEOUT_S, Sitl, Updates, connected, running_sitl
 LOG_VARS = {
     **{("stateEstimate", n): "float" for n in ("x", "y", "z", "vx", "vy", "vz")},
     **{("ctrltarget", n): "float" for n in ("x", "y", "z", "vx", "vy", "vz")},
+    **{("kalman", n): "float" for n in ("stateX", "stateY", "stateZ", "varPX", "varPY", "varPZ")},
     **{("stabilizer", n): "float" for n in ("roll", "pitch", "yaw")},
+    ("pm", "vbat"): "float",
     **{("fc", n): "float" for n in ("controlRate", "P2PRate", "rxRate", "vx", "vy", "vz", "latMean",
                                      "afcMean", "afcMax", "ralMean", "ralMax")},
     **{("fc", n): "uint32_t" for n in ("spSeq", "latCount", "latMax", "latP99", "lawRuns", "setpoints",
@@ -36,8 +38,21 @@ LOG_VARS = {
     ("tdoaEngine", "tof"): "uint16_t",
     **{("sitl", n): "uint32_t" for n in ("uwbRx", "tdoaBad", "otherRx", "ekfUpdates", "ekfRejected",
                                           "radioEvents", "txCount", "linkErrors", "queueFull",
-                                          "crtpRx", "crtpIgnored", "foreignDropped")},
+                                          "crtpRx", "crtpIgnored", "foreignDropped", "bodyCmds",
+                                          "bodyRefused", "memWrites")},
 }
+
+
+def f32(x: float) -> str:
+    """A float as cflib shows a float32 parameter."""
+    return str(struct.unpack("<f", struct.pack("<f", x))[0])
+
+
+PID_DEFAULTS = {  # the firmware's platform_defaults_cf2.h gains: roll, pitch, yaw x kp, ki, kd, kff
+    "pid_attitude": (6.0, 3.0, 0.0, 0.0, 6.0, 3.0, 0.0, 0.0, 6.0, 1.0, 0.35, 0.0),
+    "pid_rate": (250.0, 500.0, 2.5, 0.0, 250.0, 500.0, 2.5, 0.0, 120.0, 16.7, 0.0, 0.0),
+}
+PID_NAMES = [f"{axis}_{gain}" for axis in ("roll", "pitch", "yaw") for gain in ("kp", "ki", "kd", "kff")]
 
 PARAMS = {  # name: (type, read-only, default as cflib shows it)
     "fc.formationControl": ("uint8_t", False, "0"),
@@ -53,10 +68,14 @@ PARAMS = {  # name: (type, read-only, default as cflib shows it)
     "tdoaEngine.matchAlgo": ("uint8_t", False, "1"),
     "tdoaEngine.logId": ("uint8_t", False, "0"),
     "tdoaEngine.logOthrId": ("uint8_t", False, "1"),
-    "tdoa3.stddev": ("float", False, str(struct.unpack("<f", struct.pack("<f", 0.15))[0])),
+    "tdoa3.stddev": ("float", False, f32(0.15)),
     "sitl.radioId": ("uint8_t", True, "38"),
     "sitl.ekfVelIn": ("uint8_t", False, "0"),
-    "sitl.ekfVelTau": ("float", False, str(struct.unpack("<f", struct.pack("<f", 0.2))[0])),
+    "sitl.ekfVelTau": ("float", False, f32(0.2)),
+    "stabilizer.estimator": ("uint8_t", False, "2"),
+    "stabilizer.controller": ("uint8_t", False, "0"),
+    **{f"{group}.{name}": ("float", False, f32(value))
+       for group, values in PID_DEFAULTS.items() for name, value in zip(PID_NAMES, values, strict=True)},
 }
 
 
