@@ -102,6 +102,7 @@ void sitl_body_advance(sitl_body_t *b, const uint8_t *traj_mem, size_t traj_len,
     return;
   }
   float dt = (float)(now_us - b->t_us) * 1e-6f;
+  float before[3] = {b->pos[0], b->pos[1], b->pos[2]};
   b->t_us = now_us;
   float decay = expf(-dt / SITL_BODY_TAU_S);
   switch (b->mode) {
@@ -160,12 +161,19 @@ void sitl_body_advance(sitl_body_t *b, const uint8_t *traj_mem, size_t traj_len,
       break;
     }
   }
+  float dx = b->pos[0] - before[0], dy = b->pos[1] - before[1], dz = b->pos[2] - before[2];
+  b->distance_m += sqrtf(dx * dx + dy * dy + dz * dz);
 }
 
 static void hold(sitl_body_t *b)
 {
   b->mode = SITL_BODY_HOLD;
   memset(b->vel, 0, sizeof(b->vel));
+}
+
+void sitl_body_link_lost(sitl_body_t *b)
+{
+  hold(b);
 }
 
 static bool handle_generic_setpoint(sitl_body_t *b, const crtp_packet_t *rx)

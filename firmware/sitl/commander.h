@@ -19,7 +19,8 @@
  *     memory, evaluated as the firmware does; time scale, relative position; not reversed) and stop.
  * A lag is p <- target + (p - target) exp(-dt / tau), tau = SITL_BODY_TAU_S, exact for any step,
  * with velocity (target - p) / tau. The body starts at the drone's estimate when it activates.
- * No supervisor watchdog: a body keeps its last command until told otherwise.
+ * No supervisor watchdog: a body keeps its last command until told otherwise, or until its client
+ * goes away (it then holds).
  *
  * Portable: no OS calls; time is an argument (DUT microseconds).
  */
@@ -70,6 +71,7 @@ typedef struct {
   float traj_timescale;
   float traj_shift[3];
   sitl_hl_traj_t traj[SITL_HL_TRAJECTORIES];
+  float distance_m;        /* path length flown (sitl.bodyDist; external position jumps excluded) */
   uint32_t commands;       /* flight commands acted on (sitl.bodyCmds) */
   uint32_t refused;        /* flight commands not understood or not supported (sitl.bodyRefused) */
 } sitl_body_t;
@@ -82,6 +84,9 @@ bool sitl_body_port(const crtp_packet_t *rx);
  * inactive. traj_mem is the trajectory memory (start_trajectory reads its pieces). */
 void sitl_body_handle(sitl_body_t *b, const crtp_packet_t *rx, uint64_t now_us, const float start[3],
                       const uint8_t *traj_mem, size_t traj_len);
+/* The client went away: the body holds where it is, keeping its position, path length and
+ * trajectories (a real Crazyflie's supervisor would cut its motors; the body has none). */
+void sitl_body_link_lost(sitl_body_t *b);
 /* Moves the body to now_us (nothing if now_us is not later than its time). */
 void sitl_body_advance(sitl_body_t *b, const uint8_t *traj_mem, size_t traj_len, uint64_t now_us);
 

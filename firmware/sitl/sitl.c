@@ -418,7 +418,7 @@ void sitl_run_until(sitl_t *s, uint64_t t_us)
 void sitl_link_lost(sitl_t *s, bool lockstep)
 {
   sitl_log_reset(&s->log);
-  sitl_body_init(&s->body);
+  sitl_body_link_lost(&s->body);
   s->bench = false;
   s->streams = 0;
   s->lockstep = lockstep;

@@ -98,7 +98,8 @@ const float *sitl_shown_vel(sitl_t *s, uint64_t now_us);
 uint64_t sitl_next_due(const sitl_t *s);
 /* The session's client went away (session.h): log blocks are deleted, as the firmware does when
  * its link drops, the upstream streams stop, and lockstep is set as given (the server's start
- * mode), so the next client finds cf-sitl as it started; the standalone body is retired. */
+ * mode), so the next client finds cf-sitl as it started, but for the standalone body, which holds where
+ * it is (sitl_body_link_lost). */
 void sitl_link_lost(sitl_t *s, bool lockstep);
 
 #endif

@@ -24,7 +24,8 @@
  *   tdoaEngine     stRx ... stMiss as rates over 500 ms; cc, tof, tdoa for logId / logOthrId
  *   sitl           SITL counters: frames by kind, EKF updates, radio events, TX, link errors,
  *                  injections dropped on a full queue, CRTP packets accepted without effect,
- *                  flight commands the standalone body acted on or refused, memory writes
+ *                  the standalone body's path length (m) and the flight commands it acted on or
+ *                  refused, memory writes
  * Params: fc.* (docs/design.md §1; stored in the core's param struct, whose types they match),
  * kalman.* and tdoa3.stddev / tdoaEngine.* (Crazyflie names), sitl.*, and the standard groups of
  * cflib's examples that drive nothing here (sitl_std_t in sitl.h): pid_attitude.*, pid_rate.*
@@ -147,6 +148,13 @@ static void get_yaw(void *base, uint64_t now_us, void *out)
   put_float(out, s->body.active ? s->body.yaw_deg : s->drone.attitude[2]);
 }
 
+static void get_body_distance(void *base, uint64_t now_us, void *out)
+{
+  sitl_t *s = base;
+  (void)sitl_shown_pos(s, now_us); /* brings the body to now */
+  put_float(out, s->body.distance_m);
+}
+
 const sitl_log_var_t sitl_log_vars[] = {
   FUN("stateEstimate", "x", SITL_LOG_FLOAT, get_x),
   FUN("stateEstimate", "y", SITL_LOG_FLOAT, get_y),
@@ -219,6 +227,7 @@ const sitl_log_var_t sitl_log_vars[] = {
   MEM("sitl", "crtpRx", SITL_LOG_UINT32, n.crtp_rx),
   MEM("sitl", "crtpIgnored", SITL_LOG_UINT32, n.crtp_ignored),
   MEM("sitl", "foreignDropped", SITL_LOG_UINT32, session.foreign_dropped),
+  FUN("sitl", "bodyDist", SITL_LOG_FLOAT, get_body_distance),
   MEM("sitl", "bodyCmds", SITL_LOG_UINT32, body.commands),
   MEM("sitl", "bodyRefused", SITL_LOG_UINT32, body.refused),
   MEM("sitl", "memWrites", SITL_LOG_UINT32, mem.writes),

@@ -81,6 +81,7 @@ static void test_setpoints(void)
   CHECK(near(p[0], 1.0f, 1e-4f) && near(p[1], -0.5f, 1e-4f) && near(p[2], 0.2f, 1e-4f));
   CHECK(near(s.body.yaw_deg, 180.0f, 1e-3f));
   CHECK(near(sitl_shown_vel(&s, 2000000)[0], 0.5f, 1e-6f));
+  CHECK(near(s.body.distance_m, 2.0f * sqrtf(0.25f + 0.0625f + 0.01f), 1e-4f));
 
   /* hover: body-frame vx 1 m/s at yaw 180 deg moves world -x; z lags towards 1 m */
   setpoint(10, 1.0f, 0.0f, 0.0f, 1.0f);
@@ -248,6 +249,12 @@ static void test_bench_takes_over(void)
   sitl_link_lost(&s, false); /* the next client finds cf-sitl standalone again */
   setpoint(8, 1.0f, 0.0f, 0.0f, 0.0f);
   CHECK(s.body.active);
+  (void)at(2000000);
+  float x = s.body.pos[0], flown = s.body.distance_m;
+  CHECK(near(x, s.drone.est_pos[0] + 1.0f, 1e-4f));
+  sitl_link_lost(&s, false); /* the body holds where it is, its path length kept */
+  CHECK(s.body.active && s.body.mode == SITL_BODY_HOLD);
+  CHECK(at(3000000)[0] == x && s.body.distance_m == flown);
 }
 
 int main(void)

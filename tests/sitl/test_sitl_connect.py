@@ -26,6 +26,7 @@ LOG_VARS = {
     **{("kalman", n): "float" for n in ("stateX", "stateY", "stateZ", "varPX", "varPY", "varPZ")},
     **{("stabilizer", n): "float" for n in ("roll", "pitch", "yaw")},
     ("pm", "vbat"): "float",
+    ("sitl", "bodyDist"): "float",
     **{("fc", n): "float" for n in ("controlRate", "P2PRate", "rxRate", "vx", "vy", "vz", "latMean",
                                      "afcMean", "afcMax", "ralMean", "ralMax")},
     **{("fc", n): "uint32_t" for n in ("spSeq", "latCount", "latMax", "latP99", "lawRuns", "setpoints",
