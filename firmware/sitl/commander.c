@@ -7,6 +7,7 @@
 enum { SP_STOP = 0, SP_POSITION = 7, SP_VELOCITY_WORLD = 8, SP_HOVER = 10 };
 enum { META_NOTIFY_SETPOINT_STOP = 0 };
 enum { LOC_CH_POSITION = 0, LOC_CH_GENERIC = 1, LOC_EXT_POSE = 8 };
+enum { HL_LOCATION_MEM = 1, HL_TYPE_POLY4D = 0 };
 enum {
   HL_SET_GROUP_MASK = 0,
   HL_STOP = 3,
@@ -51,8 +52,8 @@ bool sitl_body_port(const crtp_packet_t *rx)
 /* Piece k of trajectory t, or NULL if it does not lie inside the memory. */
 static const uint8_t *piece(const sitl_hl_traj_t *t, unsigned k, const uint8_t *mem, size_t len)
 {
-  size_t at = (size_t)t->offset + (size_t)k * PIECE_BYTES;
-  return at + PIECE_BYTES <= len ? mem + at : NULL;
+  uint64_t at = (uint64_t)t->offset + (uint64_t)k * PIECE_BYTES; /* no overflow on 32 bits */
+  return at + PIECE_BYTES <= (uint64_t)len ? mem + (size_t)at : NULL;
 }
 
 static float polyval(const uint8_t *coeffs, float t)
@@ -96,11 +97,8 @@ static void lag(float *p, float *v, float target, float decay, float dt)
   *p = next;
 }
 
-void sitl_body_advance(sitl_body_t *b, const uint8_t *traj_mem, size_t traj_len, uint64_t now_us)
+static void step(sitl_body_t *b, const uint8_t *traj_mem, size_t traj_len, uint64_t now_us)
 {
-  if (!b->active || now_us <= b->t_us) {
-    return;
-  }
   float dt = (float)(now_us - b->t_us) * 1e-6f;
   float before[3] = {b->pos[0], b->pos[1], b->pos[2]};
   b->t_us = now_us;
@@ -163,6 +161,14 @@ void sitl_body_advance(sitl_body_t *b, const uint8_t *traj_mem, size_t traj_len,
   }
   float dx = b->pos[0] - before[0], dy = b->pos[1] - before[1], dz = b->pos[2] - before[2];
   b->distance_m += sqrtf(dx * dx + dy * dy + dz * dz);
+}
+
+void sitl_body_advance(sitl_body_t *b, const uint8_t *traj_mem, size_t traj_len, uint64_t now_us)
+{
+  while (b->active && now_us > b->t_us) {
+    uint64_t next = now_us - b->t_us > SITL_BODY_STEP_US ? b->t_us + SITL_BODY_STEP_US : now_us;
+    step(b, traj_mem, traj_len, next);
+  }
 }
 
 static void hold(sitl_body_t *b)
@@ -288,7 +294,7 @@ static bool handle_hl(sitl_body_t *b, const crtp_packet_t *rx, uint64_t now_us, 
       return true;
     }
     case HL_DEFINE_TRAJECTORY: { /* [cmd, id, location, type, offset u32, pieces] */
-      if (rx->size < 9 || d[1] >= SITL_HL_TRAJECTORIES || d[2] != 0 || d[3] != 0) {
+      if (rx->size < 9 || d[1] >= SITL_HL_TRAJECTORIES || d[2] != HL_LOCATION_MEM || d[3] != HL_TYPE_POLY4D) {
         return false; /* only uncompressed poly4d in the trajectory memory */
       }
       sitl_hl_traj_t *t = &b->traj[d[1]];

@@ -19,6 +19,8 @@
  *     memory, evaluated as the firmware does; time scale, relative position; not reversed) and stop.
  * A lag is p <- target + (p - target) exp(-dt / tau), tau = SITL_BODY_TAU_S, exact for any step,
  * with velocity (target - p) / tau. The body starts at the drone's estimate when it activates.
+ * It moves in steps of at most SITL_BODY_STEP_US, whenever cf-sitl's time advances (the path
+ * length, sitl.bodyDist, is summed over those steps).
  * No supervisor watchdog: a body keeps its last command until told otherwise, or until its client
  * goes away (it then holds).
  *
@@ -35,6 +37,7 @@
 
 #define SITL_CRTP_PORT_HL 8
 #define SITL_BODY_TAU_S 0.3f
+#define SITL_BODY_STEP_US 10000u  /* the body moves in steps of at most 10 ms (its path length's grain) */
 
 typedef enum {
   SITL_BODY_HOLD = 0,
@@ -87,7 +90,8 @@ void sitl_body_handle(sitl_body_t *b, const crtp_packet_t *rx, uint64_t now_us, 
 /* The client went away: the body holds where it is, keeping its position, path length and
  * trajectories (a real Crazyflie's supervisor would cut its motors; the body has none). */
 void sitl_body_link_lost(sitl_body_t *b);
-/* Moves the body to now_us (nothing if now_us is not later than its time). */
+/* Moves the body to now_us in steps of at most SITL_BODY_STEP_US (nothing if now_us is not later
+ * than its time). */
 void sitl_body_advance(sitl_body_t *b, const uint8_t *traj_mem, size_t traj_len, uint64_t now_us);
 
 #endif

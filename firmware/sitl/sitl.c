@@ -413,6 +413,7 @@ void sitl_run_until(sitl_t *s, uint64_t t_us)
   if (t_us > s->now_us) {
     s->now_us = t_us;
   }
+  sitl_body_advance(&s->body, s->mem.traj, sizeof(s->mem.traj), s->now_us);
 }
 
 void sitl_link_lost(sitl_t *s, bool lockstep)

@@ -179,7 +179,10 @@ static void test_high_level(void)
     send(CRTP_PORT_MEM, 2, w, 5 + n);
     CHECK(cap.n == before + 1 && cap.pk[before].size == 6 && cap.pk[before].data[5] == 0);
   }
-  uint8_t def[9] = {6, 3, 0, 0, 0, 0, 0, 0, 1}; /* id 3, memory, poly4d, offset 0, 1 piece */
+  uint8_t def[9] = {6, 3, 0, 0, 0, 0, 0, 0, 1}; /* id 3, location 0 (invalid): refused */
+  send(SITL_CRTP_PORT_HL, 0, def, sizeof(def));
+  CHECK_EQ(s.body.refused, 1);
+  def[2] = 1; /* the trajectory memory, poly4d, offset 0, 1 piece */
   send(SITL_CRTP_PORT_HL, 0, def, sizeof(def));
   uint8_t start[9] = {5, 0, 1, 0, 3}; /* relative, forward, id 3 */
   put_f(&start[5], 2.0f);              /* time scale 2: half speed */
@@ -195,12 +198,12 @@ static void test_high_level(void)
   const uint8_t stop[] = {3, 0};
   send(SITL_CRTP_PORT_HL, 0, stop, 2);
   CHECK(s.body.mode == SITL_BODY_HOLD);
-  CHECK_EQ(s.body.refused, 0);
+  CHECK_EQ(s.body.refused, 1);
 
   /* an undefined trajectory id is refused */
   start[4] = 9;
   send(SITL_CRTP_PORT_HL, 0, start, sizeof(start));
-  CHECK_EQ(s.body.refused, 1);
+  CHECK_EQ(s.body.refused, 2);
 }
 
 static void test_memory(void)
@@ -246,6 +249,10 @@ static void test_bench_takes_over(void)
   CHECK(!s.body.active);
   CHECK_EQ(s.n.crtp_ignored, 1);
   CHECK(at(1000000) == s.drone.est_pos);
+  sitl_link_lost(&s, true); /* cf-sitl --lockstep: frozen for a bench, never the body */
+  setpoint(8, 1.0f, 0.0f, 0.0f, 0.0f);
+  CHECK(!s.body.active);
+  CHECK_EQ(s.n.crtp_ignored, 2);
   sitl_link_lost(&s, false); /* the next client finds cf-sitl standalone again */
   setpoint(8, 1.0f, 0.0f, 0.0f, 0.0f);
   CHECK(s.body.active);

@@ -76,14 +76,15 @@ def test_every_example_is_run_or_skipped_with_a_reason() -> None:
     assert not {e.path for e in RUN} & set(SKIP)
 
 
-def body_flown(uri: str, cache: Path) -> tuple[float, int]:
-    """The standalone body's path length and commands, read by a client of its own."""
+def body_flown(uri: str, cache: Path) -> dict[str, float]:
+    """The standalone body's path length and command counts, read by a client of its own."""
     with connected(uri, cache) as scf:
-        log = LogCollector(scf.cf, "body", 10, ["sitl.bodyDist", "sitl.bodyCmds"])
+        names = ["sitl.bodyDist", "sitl.bodyCmds", "sitl.bodyRefused", "sitl.memWrites"]
+        log = LogCollector(scf.cf, "body", 10, names)
         log.start()
         _, data = log.wait_samples(1)[-1]
         log.stop()
-    return float(data["sitl.bodyDist"]), int(data["sitl.bodyCmds"])
+    return {name: float(value) for name, value in data.items()}
 
 
 @pytest.mark.parametrize("example", RUN, ids=[e.path for e in RUN])
@@ -99,6 +100,7 @@ def test_example_runs_unmodified(example: Example, sitl: Sitl, tmp_path: Path) -
     assert example.says in done.stdout, output[-3000:]
     assert "Traceback" not in output, output[-3000:]
     if example.flies_m > 0:
-        flown, commands = body_flown(sitl.uri, tmp_path / "probe-cache")
-        assert commands > 0
-        assert flown >= example.flies_m, f"the body flew {flown:.2f} m"
+        body = body_flown(sitl.uri, tmp_path / "probe-cache")
+        assert body["sitl.bodyCmds"] > 0, body
+        assert body["sitl.bodyRefused"] == 0, body
+        assert body["sitl.bodyDist"] >= example.flies_m, body
