@@ -33,6 +33,19 @@ def fixture_path(kind: str, name_or_path: str | Path) -> tuple[Path, str]:
     return FIXTURES / kind / f"{shown}.toml", f"fixtures/{kind}/{shown}.toml"
 
 
+def read_toml(path: str | Path) -> tuple[str, dict[str, Any]]:
+    """Read and parse a TOML data file named by path: (the path as shown in errors, the document).
+    FixtureError naming the file (field ``file``: unreadable; ``toml``: not valid TOML)."""
+    where = str(path)
+    try:
+        with open(path, "rb") as handle:
+            return where, tomllib.load(handle)
+    except OSError as error:
+        raise FixtureError(where, "file", f"cannot be read ({error.strerror or error})") from None
+    except tomllib.TOMLDecodeError as error:
+        raise FixtureError(where, "toml", f"not valid TOML: {error}") from None
+
+
 def read_fixture(kind: str, name_or_path: str | Path) -> tuple[str, dict[str, Any]]:
     """Read and parse a TOML fixture, raising FixtureError for a missing file or bad TOML."""
     file, shown = fixture_path(kind, name_or_path)

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from emulator.errors import FixtureError
-from emulator.fixture import check_keys, integer, number, text
+from emulator.fixture import check_keys, integer, number, read_toml, text
 from emulator.scenario import Scenario, load_scenario
 from hil.budgets.metrics import AXES
 
@@ -217,15 +217,8 @@ def load_budgets(path: str | Path, scenario_dir: str | Path = DEFAULT_SCENARIO_D
     """Load and validate one budget file; the scenario and variant names of ``applies_to`` must name
     scenarios of ``scenario_dir`` or of ``also`` (the scenario a run or a recording brings along),
     and a window must start within each run it applies to."""
-    where = str(path)
     runs = {**scenario_runs(scenario_dir), **(also or {})}
-    try:
-        with open(path, "rb") as f:
-            doc = tomllib.load(f)
-    except OSError as exc:
-        raise FixtureError(where, "file", exc.strerror or str(exc)) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise FixtureError(where, "toml", f"not valid TOML: {exc}") from None
+    where, doc = read_toml(path)
     unknown = set(doc) - {"budget"}
     if unknown:
         raise FixtureError(where, sorted(unknown)[0], "unknown top-level key (only [[budget]] tables)")

@@ -28,13 +28,12 @@ from __future__ import annotations
 import argparse
 import subprocess
 import sys
-import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 from emulator.errors import FixtureError
-from emulator.fixture import check_keys, integer, text
+from emulator.fixture import check_keys, integer, read_toml, text
 
 MEMORIES = ("flash", "ram", "ccm")
 WAYS = ("core", "fork")
@@ -66,14 +65,7 @@ def _memories(table: Mapping[str, object], path: str, at: str) -> dict[str, int]
 
 def load_size_budget(path: str | Path) -> SizeBudget:
     """Load and validate the budget file: a [stock] table and one [[way]] per build way."""
-    where = str(path)
-    try:
-        with open(path, "rb") as handle:
-            doc = tomllib.load(handle)
-    except OSError as error:
-        raise FixtureError(where, "file", f"cannot be read ({error.strerror})") from None
-    except tomllib.TOMLDecodeError as error:
-        raise FixtureError(where, "toml", str(error)) from None
+    where, doc = read_toml(path)
     check_keys(doc, where, "", required=("stock", "way"))
     stock = doc["stock"]
     if not isinstance(stock, dict):

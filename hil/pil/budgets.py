@@ -20,13 +20,12 @@ Format (every problem is an emulator.errors.FixtureError naming the file and the
 from __future__ import annotations
 
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from emulator.errors import FixtureError
-from emulator.fixture import check_keys, integer, number, text
+from emulator.fixture import check_keys, integer, number, read_toml, text
 
 SIZE_NAMES = ("core_flash", "core_ram")
 _KEYS = ("name", "limit", "first_measurement", "rationale", "source")
@@ -79,14 +78,7 @@ def _limits(path: str, doc: Mapping[str, object], key: str, margin: float) -> di
 
 def load_pil_budgets(path: str | Path) -> PilBudgets:
     """Load and validate the file; each limit must leave at least the stated margin."""
-    where = str(path)
-    try:
-        with open(path, "rb") as handle:
-            doc = tomllib.load(handle)
-    except OSError as error:
-        raise FixtureError(where, "file", f"cannot be read ({error.strerror})") from None
-    except tomllib.TOMLDecodeError as error:
-        raise FixtureError(where, "toml", str(error)) from None
+    where, doc = read_toml(path)
     check_keys(doc, where, "", required=("margin", "pil", "size"))
     margin = number(doc["margin"], where, "margin")
     if not 0.0 <= margin <= 1.0:
