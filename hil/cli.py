@@ -72,9 +72,11 @@ def _variants(scenario: str, variant: str | None) -> list[str | None]:
     return [variant] if variant else [*base.variants] or [None]
 
 
-def _sitl_binary(args: argparse.Namespace) -> Path | None:
-    """``--sitl-binary``, checked (an executable file, ``--dut sitl``) before anything starts."""
-    return None if args.sitl_binary is None else check_binary(Path(args.sitl_binary), resolve(args.dut).name)
+def _sitl_binary(args: argparse.Namespace, dut: str | None = None) -> Path | None:
+    """``--sitl-binary``, checked (an executable file, ``--dut sitl``) before anything starts; ``dut``
+    for a command that has no ``--dut`` (``hil profile`` runs on SITL only)."""
+    kind = resolve(dut if dut is not None else args.dut).name
+    return None if args.sitl_binary is None else check_binary(Path(args.sitl_binary), kind)
 
 
 def _refused(error: RecordingExistsError) -> int:
@@ -166,13 +168,15 @@ DUT transmissions, setpoints), which tests/hil/test_golden_recordings.py regener
 
 def _cmd_record(args: argparse.Namespace) -> int:
     out, work = Path(args.out), Path(args.work)
+    sitl_binary = _sitl_binary(args)
     scenarios = args.scenarios or list(judged_runs())
     runs = [(name, variant) for name in scenarios for variant in _variants(name, None)]
     for name, variant in runs:
         prepare(name, variant, DEFAULT_BUDGET_DIR)
     install_sigterm_handler()
     # --work holds the full recordings only until they are trimmed: each `make record` replaces them
-    options = RunOptions(dut=args.dut, record_dir=work, report=False, progress=progress, overwrite=True)
+    options = RunOptions(dut=args.dut, record_dir=work, report=False, progress=progress, overwrite=True,
+                         sitl_binary=sitl_binary)
     out.mkdir(parents=True, exist_ok=True)
     worst = 0
     for name, variant in runs:
@@ -199,7 +203,7 @@ def _cmd_record(args: argparse.Namespace) -> int:
 
 def _cmd_profile(args: argparse.Namespace) -> int:
     options = ProfileOptions(Path(args.out), args.duration, args.jobs, args.drones, args.mode, args.anchors,
-                             args.policy, args.pil_shift)
+                             args.policy, args.pil_shift, _sitl_binary(args, "sitl"))
     try:
         result = run_profile(options, progress)
     except ProfileError as error:
@@ -383,10 +387,13 @@ def build_parser() -> argparse.ArgumentParser:
     record.add_argument("--dut", default="sitl", help="sitl (default) or a cflib URI of a real Crazyflie")
     record.add_argument("--out", default="recordings", help="trimmed recordings (default recordings/)")
     record.add_argument("--work", default="out/recordings/full", help="full recordings")
+    record.add_argument("--sitl-binary",
+                        help="with --dut sitl: run this cf-sitl build instead of the bench's")
     record.set_defaults(func=_cmd_record)
 
     prof = sub.add_parser("profile", help="control/UWB rate sweep on SITL (thesis Fig. 3.10) and CPU load")
     prof.add_argument("--out", default="out/profile", help="output directory (default out/profile)")
+    prof.add_argument("--sitl-binary", help="profile this cf-sitl build instead of the bench's")
     prof.add_argument("--duration", type=float, default=MEASURE_S,
                       help=f"virtual seconds measured per cell after the {WARMUP_S:g} s warm-up")
     prof.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")

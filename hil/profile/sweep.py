@@ -60,12 +60,13 @@ class _WorldSnapshot:
 
 
 def _run_cell(cell: Cell, index: int, record_dir: Path, duration_s: float,
-              queue: Queue[tuple[int, float | None]]) -> CellRates:
+              queue: Queue[tuple[int, float | None]], sitl_binary: Path | None) -> CellRates:
     check_cell(cell)
     snapshot = _WorldSnapshot(WARMUP_S)
     options = RunOptions(dut="sitl", record_dir=record_dir, report=False,
                          progress=_CellProgress(queue, index), on_world=snapshot,
-                         extra_log_blocks=LOG_BLOCKS, duration_s=WARMUP_S + duration_s, overwrite=True)
+                         extra_log_blocks=LOG_BLOCKS, duration_s=WARMUP_S + duration_s, overwrite=True,
+                         sitl_binary=sitl_binary)
     result = run_scenario(SCENARIO, cell.variant, options)
     if result.failure or snapshot.stats is None or result.world_stats is None:
         raise ProfileError(f"{cell.variant}: {result.failure or 'the run ended before the warm-up'}")
@@ -75,9 +76,12 @@ def _run_cell(cell: Cell, index: int, record_dir: Path, duration_s: float,
 
 # -- the sweep -------------------------------------------------------------------------------------
 def sweep(todo: Sequence[Cell], out: Path, duration_s: float, jobs: int,
-          progress: Callable[[float, float], None] | None) -> tuple[list[CellRates], list[str]]:
-    """Run the cells on ``jobs`` processes; (rows of the cells that ran, in order; failures)."""
-    build_sitl()  # once, before the workers would all try
+          progress: Callable[[float, float], None] | None,
+          sitl_binary: Path | None = None) -> tuple[list[CellRates], list[str]]:
+    """Run the cells on ``jobs`` processes (on ``sitl_binary``, or the bench's own cf-sitl); (rows of
+    the cells that ran, in order; failures)."""
+    if sitl_binary is None:
+        build_sitl()  # once, before the workers would all try
     run_s = WARMUP_S + duration_s
     total = run_s * len(todo)
     done = dict.fromkeys(range(len(todo)), 0.0)
@@ -86,7 +90,7 @@ def sweep(todo: Sequence[Cell], out: Path, duration_s: float, jobs: int,
         queue: Queue[tuple[int, float | None]] = manager.Queue()
         futures: list[Future[CellRates]] = []
         for index, cell in enumerate(todo):
-            future = pool.submit(_run_cell, cell, index, out / "recordings", duration_s, queue)
+            future = pool.submit(_run_cell, cell, index, out / "recordings", duration_s, queue, sitl_binary)
             future.add_done_callback(_CellProgress(queue, index).finished)
             futures.append(future)
         finished, shown = 0, 0.0
@@ -113,6 +117,8 @@ class ProfileOptions:
     anchors: Sequence[int] | None = None
     policies: Sequence[str] | None = None
     pil_shift: int = PIL_SHIFT
+    sitl_binary: Path | None = None
+    """The cf-sitl build to profile instead of the bench's own (``--sitl-binary``)."""
 
 
 @dataclass(frozen=True)
@@ -132,7 +138,7 @@ def run_profile(options: ProfileOptions, progress: Callable[[float, float], None
         raise ProfileError("--duration must be > 0 and --jobs >= 1")
     insns = pil_instructions(options.pil_shift)
     options.out.mkdir(parents=True, exist_ok=True)
-    rows, failures = sweep(todo, options.out, options.duration_s, options.jobs, progress)
+    rows, failures = sweep(todo, options.out, options.duration_s, options.jobs, progress, options.sitl_binary)
     rates_md, cpu_md = rates_markdown(rows, options.duration_s), cpu_markdown(rows, insns)
     written = [write_csv(rows, options.out / "rates.csv")]
     for name, text in (("rates.md", rates_md), ("cpu_load.md", cpu_md)):

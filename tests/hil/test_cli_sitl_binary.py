@@ -85,3 +85,17 @@ def test_the_pytest_plugin_takes_sitl_binary_and_refuses_a_bad_one(pytester: pyt
     other = pytester.runpytest_subprocess("-p", "no:cacheprovider", "--dut", "none", f"--sitl-binary={mine}")
     assert other.ret == pytest.ExitCode.USAGE_ERROR
     other.stderr.fnmatch_lines(["*--sitl-binary is the cf-sitl the bench starts: it needs --dut sitl*"])
+
+
+def test_hil_record_and_hil_profile_take_sitl_binary_and_refuse_a_bad_one_before_anything_starts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "nope"
+    out, work = tmp_path / "out", tmp_path / "work"
+    assert cli.main(["record", "lps_static", "--out", str(out), "--work", str(work),
+                     "--sitl-binary", str(missing)]) == 2
+    assert capsys.readouterr().err.startswith(f"hil record: --sitl-binary {missing}: no such file")
+    assert not out.exists() and not work.exists()
+    assert cli.main(["profile", "--out", str(out), "--sitl-binary", str(missing)]) == 2
+    assert capsys.readouterr().err.startswith(f"hil profile: --sitl-binary {missing}: no such file")
+    assert not out.exists()

@@ -6,11 +6,14 @@ outputs exist and the rate invariants of thesis §3.6.2 hold on the counters."""
 from __future__ import annotations
 
 import csv
+import shlex
 from pathlib import Path
 
 import pytest
 
+from hil.dut.sitl import build_id, build_sitl
 from hil.profile import COLUMNS, ProfileOptions, ProfileResult, run_profile
+from hil.recording import Recording
 
 pytestmark = pytest.mark.sitl
 
@@ -22,8 +25,15 @@ LABELS = {"variant", "drones", "mode", "anchors", "p2p_policy", "link_problems"}
 
 @pytest.fixture(scope="module")
 def profile(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, ProfileResult]:
+    """Two cells, profiled on a user's cf-sitl (``--sitl-binary``): a wrapper that leaves a marker and
+    runs the bench's build."""
     out = tmp_path_factory.mktemp("profile")
-    options = ProfileOptions(out=out, duration_s=2.0, jobs=2, drones=[2], anchors=[8], policies=["thesis"])
+    mine = out / "my-cf-sitl"
+    mine.write_text(f"#!/bin/sh\ntouch {shlex.quote(str(out / 'started'))}\n"
+                    f"exec {shlex.quote(str(build_sitl()))} \"$@\"\n", encoding="utf-8")
+    mine.chmod(0o755)
+    options = ProfileOptions(out=out, duration_s=2.0, jobs=2, drones=[2], anchors=[8], policies=["thesis"],
+                             sitl_binary=mine)
     return out, run_profile(options, None)
 
 
@@ -32,6 +42,14 @@ def rows_by_mode(out: Path) -> tuple[list[str], dict[str, dict[str, str]]]:
         reader = csv.DictReader(file)
         rows = {row["mode"]: row for row in reader}
         return list(reader.fieldnames or []), rows
+
+
+def test_the_cells_ran_on_the_users_cf_sitl(profile: tuple[Path, ProfileResult]) -> None:
+    out, _ = profile
+    assert (out / "started").exists()
+    recordings = sorted((out / "recordings").glob("*.mcap"))
+    assert len(recordings) == 2
+    assert {Recording.open(p).provenance["firmware"] for p in recordings} == {build_id(out / "my-cf-sitl")}
 
 
 def test_two_cells_ran(profile: tuple[Path, ProfileResult]) -> None:
