@@ -27,6 +27,7 @@ import math
 from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 from emulator.neighbours import SwarmParams
 from emulator.types import Vec3
@@ -51,6 +52,45 @@ def lag_coefficients(tau_s: float, h: float) -> tuple[float, float]:
 def _position_loop(own: float, target: float, kp: float, vmax: float) -> float:
     """One axis of :func:`emulator.afc.leader_velocity` (the Crazyflie position loop)."""
     return min(max(kp * (target - own), -vmax), vmax)
+
+
+Quaternion = tuple[float, float, float, float]
+"""A rotation as a unit quaternion (w, x, y, z)."""
+LEVEL: Quaternion = (1.0, 0.0, 0.0, 0.0)
+
+
+@dataclass(frozen=True)
+class BodyState:
+    """A drone body's true state at one time: what an IMU on it would sense, and where it is.
+
+    World frame as the scenario's (x, y, z up); body frame x forward, z up (the Crazyflie's)."""
+
+    t_s: float
+    pos: Vec3
+    vel: Vec3
+    acc: Vec3
+    """World acceleration, m/s^2, gravity not included (a drone at rest has (0, 0, 0))."""
+    attitude: Quaternion
+    """Body-to-world rotation."""
+    omega: Vec3
+    """Angular rate in the body frame, rad/s."""
+
+
+class Body(Protocol):
+    """What the runner needs of the DUT's body (:class:`Plant`, or a flying model of it)."""
+
+    @property
+    def committed_s(self) -> float: ...
+
+    def apply(self, t_s: float, setpoint: lf.Setpoint) -> None: ...
+
+    def commit(self, t_s: float) -> None: ...
+
+    def state(self, t_s: float) -> tuple[Vec3, Vec3]: ...
+
+    def position(self, t_s: float) -> Vec3: ...
+
+    def body(self, t_s: float) -> BodyState: ...
 
 
 @dataclass(frozen=True)
@@ -140,6 +180,18 @@ class Plant:
         """True position at ``t_s`` (the world's ``dut_position``)."""
         return self.state(t_s)[0]
 
+    def body(self, t_s: float) -> BodyState:
+        """The body at ``t_s``: this model has no attitude (level, not rotating); its acceleration
+        is the lag's, (command - velocity) / tau."""
+        t = max(0.0, t_s)
+        pos, vel = self.state(t)
+        k = math.floor(t / self._dt + _EPS)
+        command = self._kept(k).command if k < self._k else self._predicted(k)[2]
+        tau = self.params.tau_s
+        acc: Vec3 = ((0.0, 0.0, 0.0) if tau <= 0.0 else
+                     ((command[0] - vel[0]) / tau, (command[1] - vel[1]) / tau, (command[2] - vel[2]) / tau))
+        return BodyState(t, pos, vel, acc, LEVEL, (0.0, 0.0, 0.0))
+
     def _predicted(self, k: int) -> tuple[Vec3, Vec3, Vec3]:
         """(position, velocity, command held) of step ``k`` >= the committed one, predicted with the
         setpoints known so far."""
@@ -190,4 +242,4 @@ class Plant:
                 (command[0] + decay * ox, command[1] + decay * oy, command[2] + decay * oz))
 
 
-__all__ = ["HISTORY_S", "Plant", "lag_coefficients"]
+__all__ = ["HISTORY_S", "LEVEL", "Body", "BodyState", "Plant", "Quaternion", "lag_coefficients"]

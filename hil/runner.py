@@ -60,7 +60,7 @@ from hil.dut.registry import live_kind
 from hil.link import capacity
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
-from hil.plant import Plant
+from hil.plant import Body, Plant
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import check_free, part_path
 from hil.recording.schema import RUN_COMPLETED
@@ -254,7 +254,8 @@ class _Loop:
         self.rec = rec
         self.options = options
         sc = scenario
-        self.plant = Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s)
+        self.plant: Body = Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d,
+                                 sc.swarm.engage_s)
         self.world = World(sc, seed=options.seed, dut_position=self.plant.position)
         self.lockstep = "lockstep" in dut.info.features
         self.scheduler = (LockstepScheduler(dut.link, dut.alive) if self.lockstep
