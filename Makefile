@@ -45,6 +45,7 @@ help:
 	@echo "make record [DUT=…]          re-make recordings/ (trimmed runs of every judged scenario)"
 	@echo "make pil                     firmware core on an emulated STM32F405 (QEMU): cost per call, flash/RAM vs budget"
 	@echo "make profile                 control/UWB rate sweep on SITL (thesis Fig. 3.10) + CPU load: out/profile/"
+	@echo "make sweep                   thesis experiments over 20 seeds each (hil sweep): median, p95, worst; long"
 	@echo "make fuzz-long               each firmware decoder's fuzzer for 10^6 executions (ASan/UBSan); minutes"
 	@echo "make soak                    an hour of real-time cf-sitl under hostile local traffic (SOAK_SECONDS=)"
 	@echo "make clean                   remove build/ and out/ (keeps .venv and caches)"

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The ``hil`` command: run, record, profile, replay, report, budgets, recover, list, linkbudget."""
+"""The ``hil`` command: run, sweep, record, profile, replay, report, budgets, recover, list, linkbudget."""
 
 from __future__ import annotations
 
@@ -47,6 +47,7 @@ from hil.runner import (
     run_scenario,
     summary,
 )
+from hil.sweep import Replay, SweepOptions, format_sweep, run_sweep
 
 PROGRESS_PERIOD_S = 5.0
 """Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
@@ -153,6 +154,17 @@ def _live_view(args: argparse.Namespace) -> LivePublisher | None:
     live = LivePublisher(host, args.live_port)
     print(f"live view: {live.url} (Foxglove: Open connection, Foxglove WebSocket)", flush=True)
     return live
+
+
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    sitl_binary = _sitl_binary(args)
+    options = SweepOptions(seeds=args.seeds, first_seed=args.first_seed, jobs=args.jobs, ray=args.ray,
+                           keep_worst=args.keep_worst, record_dir=Path(args.record_dir), dut=args.dut,
+                           budget_dir=Path(args.budget_dir), sitl_binary=sitl_binary,
+                           progress=lambda line: print(line, file=sys.stderr, flush=True))
+    result = run_sweep(args.scenario, args.variant, options)
+    print(format_sweep(result, Replay(args.scenario, args.dut, Path(args.budget_dir), sitl_binary)))
+    return 1 if result.failures() else 0
 
 
 RECORD_TOPICS = ("/dut/log/*", "/dut/setpoint", "/bench/health", "/events", "/budgets")
@@ -381,6 +393,26 @@ def build_parser() -> argparse.ArgumentParser:
                      help=f"port of the live view (default {DEFAULT_PORT}, Foxglove's)")
     run.add_argument("--sitl-binary", help="with --dut sitl: run this cf-sitl build instead of the bench's")
     run.set_defaults(func=_cmd_run)
+
+    sweep = sub.add_parser("sweep", help="run a scenario over N seeds: each budget's median, p95 and worst "
+                                         "seed; statistical budgets judged")
+    sweep.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
+    sweep.add_argument("--variant", help="only this variant (default: every one)")
+    sweep.add_argument("--seeds", type=int,
+                       help="how many seeds (default: the most any statistical budget of the runs needs)")
+    sweep.add_argument("--first-seed", type=int,
+                       help="first seed, the others follow it (default: the scenario's)")
+    sweep.add_argument("--jobs", type=int, help="runs at once (default: every local core; Ray: its CPUs)")
+    sweep.add_argument("--ray", metavar="ADDRESS|local",
+                       help="run the seeds as Ray tasks on this cluster; local starts one on this machine")
+    sweep.add_argument("--keep-worst", type=int, default=1,
+                       help="keep the recordings of the K worst seeds of each budget (default 1)")
+    sweep.add_argument("--record-dir", default="out/sweep", help="kept recordings and <run>_sweep.json")
+    sweep.add_argument("--dut", default="sitl", help="sitl (default: a cf-sitl per run), or one device, run "
+                                                     "seed after seed")
+    sweep.add_argument("--budget-dir", default=str(DEFAULT_BUDGET_DIR), help="budget TOML directory")
+    sweep.add_argument("--sitl-binary", help="with --dut sitl: run this cf-sitl build instead of the bench's")
+    sweep.set_defaults(func=_cmd_sweep)
 
     record = sub.add_parser("record", help="run the scenarios on a DUT (default SITL), trim the recordings")
     record.add_argument("scenarios", nargs="*", help="scenario names (default: every one with a budget file)")

@@ -128,6 +128,8 @@ class RunResult:
     report: list[Path] = field(default_factory=list)
     world_stats: WorldStats | None = None
     """The emulated world's counters at the end of the run (warm-up included)."""
+    over_seeds: list[Budget] = field(default_factory=list)
+    """The statistical budgets that apply: one run does not judge them (``hil sweep`` does)."""
 
     @property
     def label(self) -> str:
@@ -520,7 +522,8 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
     host_s = time.perf_counter() - started
     result = RunResult(scenario.name, scenario.variant, path, results, failure, loop.t_s, host_s,
                        rec.host_s, recorder.stats.writer_cpu_s, loop.problems, loop.notes + library.lines,
-                       world_stats=copy.deepcopy(loop.world.stats))
+                       world_stats=copy.deepcopy(loop.world.stats),
+                       over_seeds=[b for b in budgets if b.over_seeds is not None])
     if options.report and failure is None:
         result.report = build_report(path, path.with_suffix(""), options.budget_dir)
     return result
@@ -534,11 +537,15 @@ def summary(result: RunResult) -> str:
     lines += [f"  link problem: {p}" for p in result.problems]
     if result.failure:
         lines.append(f"  FAILED: {result.failure}")
-    elif not result.results:
+    elif not result.results and not result.over_seeds:
         lines.append(f"  no budget applies to {result.label}: nothing was judged (budgets are in "
                      "fixtures/budgets/*.toml)")
     if result.results:
         lines.append(format_table(result.results))
+    variant = f" --variant {result.variant}" if result.variant else ""
+    lines += [f"  not judged on a single run: {b.name} ({b.over_seeds.describe()}; "
+              f"hil sweep {result.scenario}{variant} --seeds {b.over_seeds.seeds})"
+              for b in result.over_seeds if b.over_seeds is not None]
     return "\n".join(lines)
 
 

@@ -290,14 +290,17 @@ def budgets_for(recording: Recording, budget_dir: str | Path) -> tuple[Budget, .
     return load_budget_dir(budget_dir, also=known)
 
 
-def evaluate(recording: Recording, budgets: Iterable[Budget]) -> list[BudgetResult]:
+def evaluate(recording: Recording, budgets: Iterable[Budget], over_seeds: bool = False) -> list[BudgetResult]:
     """Judge every budget that applies to the recording's scenario and variant, in the given order,
-    on what the run's completion allows (``judged_on_completion``)."""
+    on what the run's completion allows (``judged_on_completion``). Statistical budgets (judged over
+    seeds, ``Budget.over_seeds``) are left out: one run does not judge them. With ``over_seeds`` they
+    are measured too (``hil sweep`` collects each seed's value; their per-run verdict means nothing)."""
     scenario = recording.provenance["scenario"]
     variant = recording.provenance.get("variant")
     run = Run(recording)
     done = recording.completion
-    return [judged_on_completion(evaluate_one(run, b), done) for b in applicable(budgets, scenario, variant)]
+    return [judged_on_completion(evaluate_one(run, b), done) for b in applicable(budgets, scenario, variant)
+            if over_seeds or b.over_seeds is None]
 
 
 def record_results(recorder: Recorder, t_ns: int, results: Iterable[BudgetResult]) -> None:

@@ -11,10 +11,16 @@ A budget file is an array of ``[[budget]]`` tables::
     window = { from_s = 0.0, to_s = 50.0 }     # optional; or window = "after_convergence"
     params = { threshold_m = 0.10, axes = "xy" }   # optional, per metric (METRICS[metric].params)
     min_samples = 50                           # optional, overrides the metric's default
+    over_seeds = { seeds = 20, statistic = "p95" }  # optional: judged by `hil sweep` on the statistic
+                                               # of the seeds' values, never on one run
     applies_to = { scenario = "afc_converge" } # scenario: name, list of names or "*"; optional variant(s),
                                                # each naming a scenario of fixtures/scenarios (a variant)
     rationale = "why this limit"
     source = "where the number comes from"
+
+A budget with ``over_seeds`` is a statistical budget: its limit bounds a statistic (STATISTICS) of
+its metric over at least ``seeds`` seeded runs, which ``hil sweep`` judges (:mod:`hil.sweep`); a
+single run is one sample of it and does not judge it.
 
 Every problem is a :class:`emulator.errors.FixtureError` naming the file and the dotted field.
 """
@@ -109,6 +115,26 @@ class Window:
         return f"{start} .. {end}"
 
 
+STATISTICS = ("median", "p95", "worst")
+"""What a statistical budget bounds, each taken on the metric's bad side (the high values of a "<="
+budget, the low ones of a ">="): the median, the 95th percentile by nearest rank (95 % of the seeds
+are at least this good), the worst seed."""
+P95_MIN_SEEDS = 20
+"""Fewest seeds a p95 budget may ask for: below 20, the nearest-rank p95 is the worst seed."""
+MAX_SEEDS = 10_000
+
+
+@dataclass(frozen=True)
+class OverSeeds:
+    """A statistical budget's judgement: ``statistic`` over at least ``seeds`` completed, judged runs."""
+
+    seeds: int
+    statistic: str
+
+    def describe(self) -> str:
+        return f"{self.statistic} over {self.seeds} seeds"
+
+
 @dataclass(frozen=True)
 class AppliesTo:
     """Scenario and variant patterns (fnmatch; "*" = all) a budget is evaluated on."""
@@ -139,6 +165,8 @@ class Budget:
     window: Window = Window()
     params: Mapping[str, str | float | None] = field(default_factory=dict)
     min_samples: int | None = None
+    over_seeds: OverSeeds | None = None
+    """Judged over seeds by ``hil sweep`` (None: judged on each run)."""
 
     @property
     def spec(self) -> MetricSpec:
@@ -209,7 +237,7 @@ def recorded_runs(name: str, variant: str, scenario_toml: str, duration_s: float
 
 
 _REQUIRED_KEYS = ("name", "metric", "limit", "comparator", "applies_to", "rationale", "source")
-_OPTIONAL_KEYS = ("window", "params", "min_samples")
+_OPTIONAL_KEYS = ("window", "params", "min_samples", "over_seeds")
 
 
 def load_budgets(path: str | Path, scenario_dir: str | Path = DEFAULT_SCENARIO_DIR,
@@ -294,6 +322,7 @@ def _budget(path: str, at: str, table: object, runs: Runs) -> Budget:
         window=window,
         params=_params(path, f"{at}.params", table.get("params", {}), spec),
         min_samples=_min_samples(path, f"{at}.min_samples", table.get("min_samples")),
+        over_seeds=_over_seeds(path, f"{at}.over_seeds", table.get("over_seeds")),
     )
 
 
@@ -382,15 +411,39 @@ def _min_samples(path: str, at: str, value: object) -> int | None:
     return None if value is None else integer(value, path, at, 1, 2**63 - 1)
 
 
+def _over_seeds(path: str, at: str, value: object) -> OverSeeds | None:
+    """``{ seeds = N, statistic = "p95" }``: N in 2..MAX_SEEDS (one seed is a run: a plain budget),
+    a statistic of STATISTICS, p95 over at least P95_MIN_SEEDS seeds."""
+    if value is None:
+        return None
+    if not isinstance(value, dict):
+        shape = f"{{ seeds = <count>, statistic = <one of {', '.join(STATISTICS)}> }}"
+        raise FixtureError(path, at, f"must be a table {shape}")
+    check_keys(value, path, at, required=("seeds", "statistic"))
+    seeds = integer(value["seeds"], path, f"{at}.seeds", 2, MAX_SEEDS)
+    statistic = _text(path, f"{at}.statistic", value["statistic"])
+    if statistic not in STATISTICS:
+        raise FixtureError(path, f"{at}.statistic",
+                           f"unknown statistic {statistic!r}{_did_you_mean(statistic, STATISTICS)}")
+    if statistic == "p95" and seeds < P95_MIN_SEEDS:
+        raise FixtureError(path, f"{at}.seeds", f"p95 needs at least {P95_MIN_SEEDS} seeds, got {seeds}: "
+                           "below that its nearest rank is the worst seed (use statistic = \"worst\")")
+    return OverSeeds(seeds, statistic)
+
+
 __all__ = [
     "BASE",
     "DEFAULT_BUDGET_DIR",
     "DEFAULT_SCENARIO_DIR",
+    "MAX_SEEDS",
     "METRICS",
+    "P95_MIN_SEEDS",
     "PARAM_DEFAULTS",
+    "STATISTICS",
     "AppliesTo",
     "Budget",
     "MetricSpec",
+    "OverSeeds",
     "Window",
     "applicable",
     "load_budget_dir",

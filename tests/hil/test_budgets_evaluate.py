@@ -32,7 +32,7 @@ def _by_name(results: list[BudgetResult]) -> dict[str, BudgetResult]:
     return {r.budget.name: r for r in results}
 
 
-@pytest.mark.parametrize("budget", BUDGETS, ids=lambda b: b.name)
+@pytest.mark.parametrize("budget", [b for b in BUDGETS if b.over_seeds is None], ids=lambda b: b.name)
 def test_every_budget_fails_its_own_fixture(budget: Budget) -> None:
     path = FIXTURES / f"fail_{budget.name}.mcap"
     assert path.exists(), f"{budget.name} has no fixture that must fail it ({path.name})"
