@@ -4,14 +4,19 @@
 from __future__ import annotations
 
 import fnmatch
+import math
 from pathlib import Path
 
 import pytest
 
 from emulator.errors import FixtureError
 from emulator.scenario import load_scenario
-from hil.budgets.evaluate import EXTRACTORS
+from hil.budgets.evaluate import EXTRACTORS, evaluate
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, METRICS, applicable, load_budget_dir, load_budgets
+from hil.recording import Recording
+from hil.runner import RunResult, prepare, summary
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures" / "budgets"
 
 GOOD = """
 [[budget]]
@@ -165,3 +170,41 @@ def test_a_missing_file_and_duplicates_across_files(tmp_path: Path) -> None:
         load_budget_dir(tmp_path / "empty")
     assert caught.value.field == "directory"
 
+
+
+@pytest.mark.parametrize(("over_seeds", "field", "reason"), [
+    ('{ seeds = 1, statistic = "worst" }', "budget[0].over_seeds.seeds", "must be in [2, 10000], got 1"),
+    ('{ seeds = "20", statistic = "p95" }', "budget[0].over_seeds.seeds", "must be an integer"),
+    ('{ seeds = 20, statistic = "p96" }', "budget[0].over_seeds.statistic", "did you mean 'p95'?"),
+    ('{ seeds = 10, statistic = "p95" }', "budget[0].over_seeds.seeds", "p95 needs at least 20 seeds, got 10"),
+    ('{ seeds = 20 }', "budget[0].over_seeds.statistic", "missing"),
+    ('{ seeds = 20, statistic = "p95", runs = 3 }', "budget[0].over_seeds.runs", "unknown key"),
+    ('"p95"', "budget[0].over_seeds", "must be a table { seeds = <count>, statistic = <one of median, p95"),
+])
+def test_a_bad_statistical_budget_names_its_field(tmp_path: Path, over_seeds: str, field: str,
+                                                  reason: str) -> None:
+    text = _replace('comparator = "<="', f'comparator = "<="\nover_seeds = {over_seeds}')
+    with pytest.raises(FixtureError) as caught:
+        load_budgets(_write(tmp_path, text))
+    assert caught.value.field == field and reason in caught.value.reason
+
+
+def test_a_statistical_budget_loads_and_is_left_out_of_a_single_run_s_judgement() -> None:
+    (budget,) = [b for b in load_budget_dir() if b.name == "ral_drift.with_ral.rmse_after_drift_p95"]
+    assert budget.over_seeds is not None
+    assert (budget.over_seeds.seeds, budget.over_seeds.statistic) == (20, "p95")
+    assert budget.over_seeds.describe() == "p95 over 20 seeds"
+    recording = Recording.open(FIXTURES / "pass_ral_drift_with_ral.mcap")
+    judged = {r.budget.name for r in evaluate(recording, load_budget_dir())}
+    assert "ral_drift.with_ral.rmse_after_drift" in judged and budget.name not in judged
+    (measured,) = evaluate(recording, [budget], over_seeds=True)
+    assert math.isfinite(measured.value) and measured.samples > 0
+
+
+def test_hil_run_lists_the_statistical_budgets_as_not_judged() -> None:
+    _, budgets, _ = prepare("ral_drift", "with_ral", DEFAULT_BUDGET_DIR)
+    statistical = [b for b in budgets if b.over_seeds is not None]
+    result = RunResult("ral_drift", "with_ral", Path("x.mcap"), [], None, 60.0, 10.0, 0.0,
+                       over_seeds=statistical)
+    assert ("  not judged on a single run: ral_drift.with_ral.rmse_after_drift_p95 (p95 over 20 seeds; "
+            "hil sweep ral_drift --variant with_ral --seeds 20)") in summary(result).splitlines()
