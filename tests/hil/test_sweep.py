@@ -30,8 +30,8 @@ def test_a_sweep_on_local_ray_names_its_worst_seed_and_hil_run_reproduces_it(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "sweep"
-    code = cli.main(["sweep", str(SCENARIO), "--budget-dir", str(BUDGETS), "--seeds", "2", "--first-seed", "77",
-                     "--ray", "local", "--jobs", "2", "--record-dir", str(out)])
+    code = cli.main(["sweep", str(SCENARIO), "--budget-dir", str(BUDGETS), "--seeds", "2",
+                     "--first-seed", "77", "--ray", "local", "--jobs", "2", "--record-dir", str(out)])
     text = capsys.readouterr().out
     assert code in (0, 1), text
     assert "short_hover: 2 seeds 77..78, 2 completed, 0 did not complete" in text
@@ -40,7 +40,8 @@ def test_a_sweep_on_local_ray_names_its_worst_seed_and_hil_run_reproduces_it(
     values = {s["seed"]: s["values"][PER_RUN] for s in summary["seeds"]}
     assert set(values) == {77, 78}
     worst = summary["budgets"][PER_RUN]["worst"]
-    assert worst == {"seed": max(values, key=lambda seed: (values[seed], -seed)), "value": values[worst["seed"]]}
+    worst_seed = max(values, key=lambda seed: (values[seed], -seed))  # ties: the lower seed
+    assert worst == {"seed": worst_seed, "value": values[worst_seed]}
     command = f"hil run {SCENARIO} --seed {worst['seed']} --budget-dir {BUDGETS}"
     assert f"    {command}   # worst of {PER_RUN}" in text
     assert "short_hover.position_rmse_worst" in text and "2 seeds needed" in text

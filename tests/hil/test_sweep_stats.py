@@ -43,23 +43,22 @@ def test_nearest_rank_is_a_seed_s_value() -> None:
 
 
 def test_median_p95_and_worst_with_their_seeds_on_the_high_side_of_a_le_budget() -> None:
-    values = [0.01 * (i + 1) for i in range(20)]  # seed FIRST + i has 0.01 (i + 1)
-    values.reverse()  # the worst value belongs to the first seed
-    dist = distribution(_budget(), _runs(values))
+    values = [float(20 - i) for i in range(20)]  # seed FIRST + i has 20 - i: the worst is the first seed
+    dist = distribution(_budget(limit=100.0), _runs(values, limit=100.0))
     assert len(dist.judged) == 20
-    assert dist.median == pytest.approx(0.105)
-    assert dist.p95 == (FIRST + 1, pytest.approx(0.19))
-    assert dist.worst == (FIRST, pytest.approx(0.20))
-    assert dist.statistic("median") == (None, pytest.approx(0.105))
+    assert dist.median == 10.5
+    assert dist.p95 == (FIRST + 1, 19.0)
+    assert dist.worst == (FIRST, 20.0)
+    assert dist.statistic("median") == (None, 10.5)
     assert dist.worst_seeds(3) == [FIRST, FIRST + 1, FIRST + 2]
     assert dist.failed == ()
 
 
 def test_a_ge_budget_is_worst_on_its_low_side() -> None:
-    values = [1.0 + 0.1 * i for i in range(20)]
-    dist = distribution(_budget(comparator=">=", limit=1.05), _runs(values, limit=-1.0))
+    values = [1.0 + i for i in range(20)]
+    dist = distribution(_budget(comparator=">=", limit=1.5), _runs(values, limit=-1.0))
     assert dist.worst == (FIRST, 1.0)
-    assert dist.p95 == (FIRST + 1, pytest.approx(1.1))
+    assert dist.p95 == (FIRST + 1, 2.0)
     assert dist.failed == (FIRST,)
 
 
