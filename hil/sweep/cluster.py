@@ -5,7 +5,9 @@ of this machine's cores, started for the sweep and stopped after it).
 Each task is :func:`hil.sweep.seeds.run_seed` with one CPU (the bench and its cf-sitl), so a cluster
 runs as many seeds at once as it has CPUs; ``jobs`` caps the tasks in flight. Every node of a cluster
 needs the bench installed as on this machine (``make setup``, cf-sitl built): a task imports ``hil``
-and starts the node's own cf-sitl. On a cluster a task returns its recording's bytes (the node's file
+and starts the node's own cf-sitl; a scenario given as a path, a ``--budget-dir`` and a ``--sitl-binary``
+must be at the same absolute path on every node (scenario names resolve on each node's checkout).
+On a cluster a task returns its recording's bytes (the node's file
 is deleted); on ``--ray local`` it returns the path, on this machine's file system.
 """
 

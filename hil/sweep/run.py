@@ -30,7 +30,7 @@ from hil.budgets.spec import DEFAULT_BUDGET_DIR, Budget
 from hil.dut.base import DutError
 from hil.dut.registry import SITL, live_kind
 from hil.dut.sitl import build_sitl
-from hil.runner import prepare, recording_name, run_label
+from hil.runner import SEED_MAX, prepare, recording_name, run_label
 from hil.sweep.seeds import SeedTask, run_local
 from hil.sweep.stats import Distribution, SeedRun, SweepVerdict, distribution, judge
 
@@ -170,7 +170,7 @@ def _scenario_arg(scenario: str) -> str:
     return scenario if shown.startswith("fixtures/") else str(file.resolve())
 
 
-def _plan(scenario: str, variant: str | None, options: SweepOptions) -> list[VariantSweep]:
+def plan_sweep(scenario: str, variant: str | None, options: SweepOptions) -> list[VariantSweep]:
     """Every variant's seeds and budgets, each input checked (FixtureError / DutError)."""
     base = load_scenario(scenario)
     variants: list[str | None] = [variant] if variant else [*base.variants] or [None]
@@ -188,8 +188,9 @@ def _plan(scenario: str, variant: str | None, options: SweepOptions) -> list[Var
         if count < 1:
             raise FixtureError("command line", "--seeds", f"must be at least 1, got {count}")
         first = sc.seed if options.first_seed is None else options.first_seed
-        for seed in (first, first + count - 1):
-            prepare(scenario, name, options.budget_dir, seed)
+        if not 0 <= first <= first + count - 1 <= SEED_MAX:
+            raise FixtureError("command line", "--first-seed", f"seeds {first}..{first + count - 1} are not "
+                               f"all within 0..{SEED_MAX} (cf-sitl's --seed range)")
         plans.append(VariantSweep(sc.name, name, list(range(first, first + count)), budgets))
     return plans
 
@@ -203,9 +204,9 @@ def run_sweep(scenario: str, variant: str | None, options: SweepOptions) -> Swee
     kind = live_kind(options.dut)
     one_device = "sitl" not in kind.features
     if one_device and (options.ray is not None or (options.jobs or 1) > 1):
-        raise DutError(f"hil sweep: --dut {options.dut} is one device: its seeds run one after another "
+        raise DutError(f"--dut {options.dut} is one device: its seeds run one after another "
                        "(--jobs 1, no --ray); only the sitl DUT starts a cf-sitl of its own per run")
-    plans = _plan(scenario, variant, options)
+    plans = plan_sweep(scenario, variant, options)
     started = time.perf_counter()
     if kind is SITL and options.sitl_binary is None:
         build_sitl()  # once, before the workers would all try
@@ -215,7 +216,7 @@ def run_sweep(scenario: str, variant: str | None, options: SweepOptions) -> Swee
     remote = options.ray is not None and options.ray != "local"
     arg = _scenario_arg(scenario)
     tasks = [SeedTask(arg, plan.variant, seed, options.dut, options.budget_dir.resolve(),
-                      work / plan.name / f"seed{seed}", options.sitl_binary,
+                      None if remote else work / plan.name / f"seed{seed}", options.sitl_binary,
                       "bytes" if remote else "path", options.keep_worst > 0)
              for plan in plans for seed in plan.seeds]
     keeper = _Keeper({plan.variant: plan for plan in plans}, options.keep_worst, options.progress)
@@ -270,4 +271,4 @@ def write_summary(sweep: VariantSweep, path: Path) -> Path:
     return path
 
 
-__all__ = ["SweepOptions", "SweepResult", "VariantSweep", "run_sweep", "write_summary"]
+__all__ = ["SweepOptions", "SweepResult", "VariantSweep", "plan_sweep", "run_sweep", "write_summary"]

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import multiprocessing
 import shutil
+import tempfile
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import Future, ProcessPoolExecutor, as_completed
@@ -41,8 +42,9 @@ class SeedTask:
     seed: int
     dut: str
     budget_dir: Path
-    work_dir: Path
-    """This run's own directory (absolute): its recording and cflib's TOC cache."""
+    work_dir: Path | None
+    """This run's own directory (absolute): its recording and cflib's TOC cache; None: a new temporary
+    directory on the node that runs it (a Ray cluster's node)."""
     sitl_binary: Path | None = None
     ship: Ship = "path"
     keep: bool = True
@@ -53,8 +55,8 @@ def _value(result: BudgetResult) -> SeedValue:
     return SeedValue(result.value, result.verdict, result.samples, result.reason)
 
 
-def _failed(task: SeedTask, why: str, started: float) -> SeedRun:
-    shutil.rmtree(task.work_dir, ignore_errors=True)
+def _failed(task: SeedTask, work_dir: Path, why: str, started: float) -> SeedRun:
+    shutil.rmtree(work_dir, ignore_errors=True)
     return SeedRun(task.variant, task.seed, why, {}, time.perf_counter() - started)
 
 
@@ -62,7 +64,8 @@ def run_seed(task: SeedTask) -> SeedRun:
     """Run one seed: every applicable budget's value (statistical ones measured on the recording the
     run wrote), and the recording as ``task.ship`` says when ``task.keep``."""
     started = time.perf_counter()
-    options = RunOptions(dut=task.dut, record_dir=task.work_dir, seed=task.seed, budget_dir=task.budget_dir,
+    work_dir = task.work_dir or Path(tempfile.mkdtemp(prefix=f"hil-sweep-{task.seed}-"))
+    options = RunOptions(dut=task.dut, record_dir=work_dir, seed=task.seed, budget_dir=task.budget_dir,
                          report=False, overwrite=True, sitl_binary=task.sitl_binary)
     try:
         _, budgets, _ = prepare(task.scenario, task.variant, task.budget_dir, task.seed)
@@ -72,15 +75,15 @@ def run_seed(task: SeedTask) -> SeedRun:
         if result.failure is None and statistical:
             results += evaluate(Recording.open(result.path), statistical, over_seeds=True)
     except Exception as error:  # one seed's crash is that seed's result, not the sweep's
-        return _failed(task, f"{type(error).__name__}: {error}", started)
+        return _failed(task, work_dir, f"{type(error).__name__}: {error}", started)
     values = {r.budget.name: _value(r) for r in results}
     host_s = time.perf_counter() - started
     if not task.keep:
-        shutil.rmtree(task.work_dir, ignore_errors=True)
+        shutil.rmtree(work_dir, ignore_errors=True)
         return SeedRun(task.variant, task.seed, result.failure, values, host_s)
     if task.ship == "bytes":
         data = result.path.read_bytes()
-        shutil.rmtree(task.work_dir, ignore_errors=True)
+        shutil.rmtree(work_dir, ignore_errors=True)
         return SeedRun(task.variant, task.seed, result.failure, values, host_s, data=data)
     return SeedRun(task.variant, task.seed, result.failure, values, host_s, recording=result.path)
 

@@ -11,10 +11,11 @@ from pathlib import Path
 
 import pytest
 
+from hil import cli
 from hil.budgets.evaluate import Verdict
 from hil.budgets.spec import AppliesTo, Budget, Comparator, OverSeeds
 from hil.sweep.report import Replay, format_variant
-from hil.sweep.run import VariantSweep, write_summary
+from hil.sweep.run import SweepOptions, VariantSweep, plan_sweep, write_summary
 from hil.sweep.stats import SeedRun, SeedValue, bad_order, distribution, judge, nearest_rank
 
 FIRST = 1000
@@ -178,3 +179,31 @@ def test_the_summary_holds_every_seed_and_spells_out_inf(tmp_path: Path) -> None
     assert [s["seed"] for s in doc["seeds"]] == [FIRST, FIRST + 1]
     assert doc["budgets"]["x.rmse"]["worst"] == {"seed": FIRST + 1, "value": "inf"}
     assert doc["budgets"]["x.rmse_worst"]["over_seeds"]["verdict"] == "FAIL"
+
+
+def test_the_seeds_default_to_what_the_statistical_budgets_need_from_the_scenario_s_seed() -> None:
+    (with_ral,) = plan_sweep("ral_drift", "with_ral", SweepOptions())
+    assert with_ral.seeds == list(range(20250537, 20250537 + 20))
+    assert "ral_drift.with_ral.rmse_after_drift_p95" in {b.name for b in with_ral.budgets}
+    plans = plan_sweep("lps_static", None, SweepOptions(seeds=3, first_seed=5))
+    assert [(p.variant, p.seeds) for p in plans] == [(v, [5, 6, 7]) for v in ("p1", "p2", "p3", "p4", "hw")]
+
+
+@pytest.mark.parametrize(("argv", "error"), [
+    (["lps_static", "--variant", "p1"],
+     "--seeds: no statistical budget applies to lps_static/p1: give --seeds"),
+    (["lps_static", "--variant", "p1", "--seeds", "0"], "--seeds: must be at least 1, got 0"),
+    (["lps_static", "--seeds", "2", "--first-seed", str(2**32 - 1)],
+     f"--first-seed: seeds {2**32 - 1}..{2**32} are not all within 0..{2**32 - 1}"),
+    (["lps_static", "--seeds", "2", "--jobs", "0"], "--jobs: must be at least 1, got 0"),
+    (["lps_static", "--seeds", "2", "--keep-worst", "-1"], "--keep-worst: must be >= 0, got -1"),
+    (["lps_static", "--seeds", "2", "--dut", "radio://0/80/2M", "--jobs", "2"],
+     "--dut radio://0/80/2M is one device: its seeds run one after another"),
+    (["lps_static", "--seeds", "2", "--dut", "none"], "'none' runs no firmware"),
+])
+def test_bad_sweep_arguments_are_refused_before_anything_runs(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str], argv: list[str], error: str) -> None:
+    out = tmp_path / "sweep"
+    assert cli.main(["sweep", *argv, "--record-dir", str(out)]) == 2
+    assert error in capsys.readouterr().err
+    assert not out.exists()
