@@ -63,8 +63,8 @@ def _over(dist: Distribution, verdict: SweepVerdict | None) -> str:
     if over is None or verdict is None:
         return "-"
     unit = dist.budget.spec.unit
-    return (f"{verdict.verdict.value}: {over.statistic} {format_value(verdict.value, unit)} "
-            f"{dist.budget.comparator} {format_value(dist.budget.limit, unit)}, {over.seeds} seeds needed")
+    return (f"{verdict.verdict.value}: {over.statistic} {format_value(verdict.value, unit)} (limit "
+            f"{dist.budget.comparator} {format_value(dist.budget.limit, unit)}, {over.seeds} seeds needed)")
 
 
 def _table(rows: Sequence[tuple[str, ...]]) -> list[str]:

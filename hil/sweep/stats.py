@@ -58,9 +58,10 @@ class SeedRun:
 
 
 def bad_order(values: Sequence[tuple[int, float]], comparator: Comparator) -> list[tuple[int, float]]:
-    """(seed, value) from the best to the worst for a budget with ``comparator``; ties by seed."""
+    """(seed, value) from the best to the worst for a budget with ``comparator``; of equal values the
+    lowest seed counts as the worse (the worst is the first seed that showed it)."""
     sign = 1.0 if comparator == "<=" else -1.0
-    return sorted(values, key=lambda sv: (sign * sv[1], sv[0]))
+    return sorted(values, key=lambda sv: (sign * sv[1], -sv[0]))
 
 
 def nearest_rank(n: int, fraction: float) -> int:

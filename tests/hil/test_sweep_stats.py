@@ -64,7 +64,8 @@ def test_a_ge_budget_is_worst_on_its_low_side() -> None:
 
 
 def test_ties_are_ordered_by_seed_and_inf_is_the_worst() -> None:
-    assert bad_order([(5, 1.0), (3, 1.0), (4, 0.5)], "<=") == [(4, 0.5), (3, 1.0), (5, 1.0)]
+    assert bad_order([(5, 1.0), (3, 1.0), (4, 0.5)], "<=") == [(4, 0.5), (5, 1.0), (3, 1.0)]
+    assert bad_order([(5, 1.0), (3, 1.0), (4, 0.5)], ">=") == [(5, 1.0), (3, 1.0), (4, 0.5)]
     dist = distribution(_budget(), _runs([0.1, math.inf, 0.2]))  # a seed that never converged
     assert dist.worst == (FIRST + 1, math.inf)
     assert dist.failed == (FIRST + 1,)
