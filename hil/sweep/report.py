@@ -78,7 +78,8 @@ def _table(rows: Sequence[tuple[str, ...]]) -> list[str]:
 def format_variant(sweep: VariantSweep, replay: Replay) -> str:
     """The report of one variant's sweep."""
     done = len(sweep.runs) - len(sweep.incomplete())
-    lines = [f"{sweep.label}: {len(sweep.seeds)} seeds {sweep.seeds[0]}..{sweep.seeds[-1]}, "
+    count = len(sweep.seeds)
+    lines = [f"{sweep.label}: {count} seed{'s' if count != 1 else ''} {sweep.seeds[0]}..{sweep.seeds[-1]}, "
              f"{done} completed, {len(sweep.incomplete())} did not complete"]
     verdicts = sweep.verdicts()
     dists = sweep.distributions()
@@ -121,7 +122,8 @@ def format_sweep(result: SweepResult, replay: Replay) -> str:
     parts = [format_variant(v, replay) for v in result.variants]
     failures = result.failures()
     verdict = "sweep: PASS" if not failures else "sweep: NOT PASSED\n" + "\n".join(f"  {f}" for f in failures)
-    parts.append(f"{seeds} runs on {result.where} in {result.host_s:.1f} s\n{verdict}")
+    runs = f"{seeds} run{'s' if seeds != 1 else ''}"
+    parts.append(f"{runs} on {result.where} in {result.host_s:.1f} s\n{verdict}")
     return "\n\n".join(parts)
 
 
