@@ -18,11 +18,9 @@ from collections.abc import Callable, Sequence
 import ray
 from ray.exceptions import RayError
 
-from hil.sweep.seeds import SeedTask, run_seed
+from hil.sweep.seeds import LOCAL_RAY, SeedTask, run_seed
 from hil.sweep.stats import SeedRun
 
-LOCAL = "local"
-"""``--ray local``: start a Ray cluster on this machine (what the tests use)."""
 LOCAL_OBJECT_STORE_BYTES = 200 * 1024 * 1024
 """The local cluster's object store: tasks return metrics and paths, a few kB each (Ray's default
 takes 30 % of the memory)."""
@@ -33,7 +31,7 @@ def run_ray(tasks: Sequence[SeedTask], address: str, jobs: int | None,
     """Run ``tasks`` as Ray tasks on the cluster at ``address`` (or a local one of ``jobs`` CPUs), handing
     each result to ``done`` as it finishes; a task Ray loses is its seed's failure. What ran, for the
     report."""
-    if address == LOCAL:
+    if address == LOCAL_RAY:
         ray.init(address="local", num_cpus=jobs, include_dashboard=False,
                  object_store_memory=LOCAL_OBJECT_STORE_BYTES)
     else:
@@ -58,8 +56,8 @@ def run_ray(tasks: Sequence[SeedTask], address: str, jobs: int | None,
                 done(run)
     finally:
         ray.shutdown()
-    where = "a local Ray cluster" if address == LOCAL else f"the Ray cluster at {address}"
+    where = "a local Ray cluster" if address == LOCAL_RAY else f"the Ray cluster at {address}"
     return f"{where} of {cpus} CPUs"
 
 
-__all__ = ["LOCAL", "run_ray"]
+__all__ = ["run_ray"]

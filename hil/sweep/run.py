@@ -31,7 +31,7 @@ from hil.dut.base import DutError
 from hil.dut.registry import SITL, live_kind
 from hil.dut.sitl import build_sitl
 from hil.runner import SEED_MAX, prepare, recording_name, run_label
-from hil.sweep.seeds import SeedTask, run_local
+from hil.sweep.seeds import LOCAL_RAY, SeedTask, run_local
 from hil.sweep.stats import Distribution, SeedRun, SweepVerdict, distribution, judge
 
 
@@ -213,7 +213,7 @@ def run_sweep(scenario: str, variant: str | None, options: SweepOptions) -> Swee
     record_dir = options.record_dir.resolve()
     record_dir.mkdir(parents=True, exist_ok=True)
     work = record_dir / ".work"
-    remote = options.ray is not None and options.ray != "local"
+    remote = options.ray is not None and options.ray != LOCAL_RAY
     arg = _scenario_arg(scenario)
     tasks = [SeedTask(arg, plan.variant, seed, options.dut, options.budget_dir.resolve(),
                       None if remote else work / plan.name / f"seed{seed}", options.sitl_binary,

@@ -27,6 +27,8 @@ from hil.recording import Recording
 from hil.runner import RunOptions, prepare, run_scenario
 from hil.sweep.stats import SeedRun, SeedValue
 
+LOCAL_RAY = "local"
+"""``--ray local``: a Ray cluster started on this machine for the sweep (what the tests use)."""
 Ship = Literal["path", "bytes"]
 """How a run's recording comes back: its path (the sweep reads the same file system), or its bytes
 (a Ray node elsewhere; the node's copy is deleted)."""
@@ -103,4 +105,4 @@ def run_local(tasks: Sequence[SeedTask], jobs: int, done: Callable[[SeedRun], No
                 done(SeedRun(task.variant, task.seed, f"worker process: {type(error).__name__}: {error}", {}))
 
 
-__all__ = ["SeedTask", "Ship", "run_local", "run_seed"]
+__all__ = ["LOCAL_RAY", "SeedTask", "Ship", "run_local", "run_seed"]
