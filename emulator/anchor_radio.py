@@ -29,6 +29,7 @@ Facts used (docs/lps_tdoa3.md §2.1, §3, §4 step 4, §5):
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Final
 
@@ -114,17 +115,31 @@ class AnchorRadio:
     """One anchor: its schedule, its view of the other anchors, and the packets it sends."""
 
     def __init__(self, anchor_id: int, position: Vec3, clock: Dw1000Clock,
-                 boot_s: float, schedule_rng: np.random.Generator, lists_rng: np.random.Generator) -> None:
+                 boot_s: float, schedule_rng: np.random.Generator, lists_rng: np.random.Generator,
+                 outages: Sequence[tuple[float, float]] = ()) -> None:
         self.anchor_id = anchor_id
         self.position = position
         self.clock = clock
-        self.boot_s = boot_s
         # A frame is the MAC header, the payload and the position LPP (``tdoa3.pack_frame``): the
         # first and the last are the same in every packet of this anchor, so they are packed once.
         self._header = anchor_header_bytes(anchor_id)
         self._position_lpp = pack_position(position, "tdoa3.position")
         self._delays = Draws(lambda n: schedule_rng.integers(0, DELAY_RANDOM_INTERVAL_MS, n))
         self._lists_rng = lists_rng
+        self._outages = sorted(outages)
+        """Power-off intervals [off_s, on_s) still ahead (emulator.faults)."""
+        self._down: tuple[float, float] | None = None
+        """The outage the anchor is in, or is about to enter before its next TX setup."""
+        for off_s, on_s in list(self._outages):
+            if off_s <= boot_s:  # off before it would have booted: it boots when switched on
+                self._outages.remove((off_s, on_s))
+                boot_s = max(boot_s, on_s)
+        self._boot(boot_s)
+
+    def _boot(self, boot_s: float) -> None:
+        """Power-up at ``boot_s``: the firmware's state as ``tdoa3Init`` leaves it."""
+        self.boot_s = boot_s
+        self._down = None
         self.seq = 0
         self.tx_time = 0
         """Low 32 bits of the latest TX time."""
@@ -136,8 +151,27 @@ class AnchorRadio:
         self._contexts: dict[int, RemoteContext] = {}
         self._remote_tx: list[RemoteContext] = []
         """The contexts of the remotes a packet reports, in order (the first 8 picked)."""
-        self.next_setup_s = self._tick_time(1)
-        """True time of the next TX setup: the first tick with ``nextTxTick < now``."""
+        self.next_setup_s = self._tick_time(1) if math.isfinite(boot_s) else math.inf
+        """True time of the next TX setup: the first tick with ``nextTxTick < now`` (inf: never)."""
+        self._enter_outage()
+
+    def _enter_outage(self) -> None:
+        """If the next outage starts before the next TX setup, the anchor goes down first: its next
+        setup is then the first one after it is switched on again."""
+        if self._outages and self._outages[0][0] <= self.next_setup_s:
+            self._down = self._outages.pop(0)
+            on_s = self._down[1]
+            self.next_setup_s = on_s + 1e-3 if math.isfinite(on_s) else math.inf
+
+    def _powered(self, t_s: float) -> bool:
+        """Whether the anchor is on at ``t_s`` (booting it first if it was switched on by then)."""
+        down = self._down
+        if down is None or t_s < down[0]:
+            return True
+        if t_s < down[1]:
+            return False
+        self._boot(down[1])
+        return True
 
     # -- MCU time --------------------------------------------------------------------------------
     def _now_ms(self, t_s: float) -> int:
@@ -188,6 +222,8 @@ class AnchorRadio:
 
         ``remotes`` are the packet's remote entries; the anchor reads the one about itself, if any.
         """
+        if self._down is not None and not self._powered(t_s):
+            return
         now_ms = math.floor((t_s - self.boot_s) * 1000.0 + 1e-9)
         self._heard.add(sender_id)
         ctx = self._contexts.get(sender_id)
@@ -228,11 +264,14 @@ class AnchorRadio:
     def transmit(self) -> AnchorTx:
         """Set up the next packet at ``next_setup_s``; schedules the one after."""
         setup_s = self.next_setup_s
+        if self._down is not None:
+            self._powered(setup_s)  # the setup after an outage: the anchor boots first
         now_ms = self._now_ms(setup_s)
         self._event(now_ms)
         delay = self.average_tx_delay_ms + int(self._delays.next()) - DELAY_RANDOM_INTERVAL_MS // 2
         self._next_tx_tick = now_ms + delay
         self.next_setup_s = self._tick_time(self._next_tx_tick + 1)
+        self._enter_outage()
         system_time = math.floor(self.clock.ticks(setup_s)) & ~(SYSTEM_TIME_GRID - 1)
         tx_ticks = ((system_time + TX_LEAD_TICKS) & ~(SYSTEM_TIME_GRID - 1)) + SYSTEM_TIME_GRID
         tx_time = self.tx_time = tx_ticks & MASK32

@@ -114,10 +114,14 @@ class Dw1000Clock:
         self._seg_rate, self._seg_curv = self._rate, 0.0
 
     @classmethod
-    def draw(cls, rng: np.random.Generator, params: ClockParams, start_s: float = 0.0) -> Dw1000Clock:
-        """A clock with offset uniform in [0, 2^40) and drift uniform in +-max_drift_ppm."""
+    def draw(cls, rng: np.random.Generator, params: ClockParams, start_s: float = 0.0,
+             drift_ppm: float | None = None) -> Dw1000Clock:
+        """A clock with offset uniform in [0, 2^40) and drift uniform in +-max_drift_ppm, or
+        ``drift_ppm`` when given (drawn all the same, so the random walk's draws do not change)."""
         offset = float(rng.integers(0, MASK40 + 1))
         drift = float(rng.uniform(-params.max_drift_ppm, params.max_drift_ppm))
+        if drift_ppm is not None:
+            drift = drift_ppm
         return cls(
             offset,
             drift,

@@ -24,10 +24,15 @@ drawn uniformly within +-``jitter_s``) or "thesis" (like the fork: try on every 
 docs/lps_tdoa3.md §6.3).
 
 ``[channel]``: :meth:`emulator.channel.ChannelParams.from_table`. ``[clocks]``:
-:class:`emulator.clock.ClockParams` fields.
+:class:`emulator.clock.ClockParams` fields, and ``drift_ppm`` (optional table: device name
+("A3", "0x26") = its drift in ppm, within +-max_drift_ppm; emulator.faults).
 
 ``[[event]]``: ``t_s`` (within [0, duration_s]), ``agent`` (index or "0xNN" of an emulated, present
 agent), ``kind`` ("drift" | "silent" | "resume"), ``velocity`` ([vx, vy, vz] m/s, drift only).
+Fault kinds (emulator.faults): "anchor_off" | "anchor_on" with ``anchor`` (an id of the layout;
+per anchor the two alternate, and an anchor whose first is "anchor_on" is off from the start),
+and "p2p_loss" with ``duration_s`` (> 0, ending within the run), ``probability`` (0 < p <= 1) and
+an optional ``agent`` (the one receiver hit; default every receiver). Events are in time order.
 
 ``[variant.<name>]``: named overrides, each run separately. Tables merge key by key into the base
 document, any other value (arrays included) replaces it; then the result is validated like the
@@ -48,6 +53,7 @@ from emulator.channel import ChannelParams
 from emulator.clock import ClockParams
 from emulator.device import DeviceId, agent_name
 from emulator.errors import FixtureError
+from emulator.faults import FAULT_KINDS, AnchorPower, AnchorPowerKind, Faults, P2pLoss
 from emulator.fixture import check_keys, integer, number, read_fixture, text, vector
 from emulator.formation import Formation, load_formation
 from emulator.neighbours import AgentEvent, EventKind, SwarmParams
@@ -113,6 +119,7 @@ class Scenario:
     channel: ChannelParams
     clocks: ClockParams
     events: tuple[AgentEvent, ...]
+    faults: Faults = Faults()
 
     def agent_name(self, index: int) -> str:
         """Device name of formation agent ``index``."""
@@ -195,10 +202,14 @@ def _build(data: Mapping[str, Any], path: str, variant: str | None, names: tuple
     swarm = _swarm(_table(data.get("neighbours", {}), path, "neighbours"), path)
     p2p = _p2p(_table(data.get("p2p", {}), path, "p2p"), path)
     channel = ChannelParams.from_table(_table(data.get("channel", {}), path, "channel"), path)
-    clocks = _clocks(_table(data.get("clocks", {}), path, "clocks"), path)
-    events = _events(data.get("event", []), path, formation, dut.index, present, duration)
+    clocks_table = dict(_table(data.get("clocks", {}), path, "clocks"))
+    pinned = clocks_table.pop("drift_ppm", {})
+    clocks = _clocks(clocks_table, path)
+    events, faults = _events(data.get("event", []), path, formation, dut.index, present, duration, anchors)
+    faults = dataclasses.replace(faults, clock_drift_ppm=_pinned_drifts(pinned, path, clocks, anchors,
+                                                                        formation, present))
     return Scenario(name, description, path, variant, names, seed, duration, anchors, formation, starts,
-                    present, dut, swarm, p2p, channel, clocks, events)
+                    present, dut, swarm, p2p, channel, clocks, events, faults)
 
 
 def _load_named(loader: Any, value: object, path: str, where: str) -> Any:
@@ -348,38 +359,124 @@ def _numbers_dataclass(cls: type[T], table: dict[str, Any], path: str, where: st
 
 
 def _events(value: object, path: str, formation: Formation, dut_index: int, present: tuple[int, ...],
-            duration: float) -> tuple[AgentEvent, ...]:
+            duration: float, anchors: AnchorLayout) -> tuple[tuple[AgentEvent, ...], Faults]:
     if not isinstance(value, list):
         raise FixtureError(path, "event", "must be an array of [[event]] tables")
     events: list[AgentEvent] = []
+    power: list[AnchorPower] = []
+    losses: list[P2pLoss] = []
+    last_t = 0.0
     for k, item in enumerate(value):
         where = f"event[{k}]"
         table = _table(item, path, where)
-        check_keys(table, path, where, ("t_s", "agent", "kind"), ("velocity",))
-        t_s = number(table["t_s"], path, f"{where}.t_s")
-        if not 0.0 <= t_s <= duration:
-            raise FixtureError(path, f"{where}.t_s", f"must be within [0, duration_s] = [0, {duration}], "
-                                                     f"got {t_s}")
-        agent = _agent(table["agent"], path, f"{where}.agent", formation)
-        if agent == dut_index:
-            raise FixtureError(path, f"{where}.agent", "is the DUT, whose motion comes from its own firmware")
-        if agent not in present:
-            raise FixtureError(path, f"{where}.agent",
-                               f"agent {agent} is not in the world (agents = {list(present)})")
-        kind = _choice(table["kind"], path, f"{where}.kind", EVENT_KINDS)
-        velocity = (0.0, 0.0, 0.0)
-        if kind == "drift":
-            if "velocity" not in table:
-                raise FixtureError(path, f"{where}.velocity", "missing (a drift needs [vx, vy, vz] in m/s)")
-            velocity = _position(table["velocity"], path, f"{where}.velocity")
-            if math.hypot(*velocity) > 5.0:
-                raise FixtureError(path, f"{where}.velocity", "faster than 5 m/s is not a drift")
-        elif "velocity" in table:
-            raise FixtureError(path, f"{where}.velocity", f"only a drift has a velocity, not {kind!r}")
-        if events and t_s < events[-1].t_s:
+        if "kind" not in table:
+            raise FixtureError(path, f"{where}.kind", "missing")
+        if _choice(table["kind"], path, f"{where}.kind", EVENT_KINDS + FAULT_KINDS) in FAULT_KINDS:
+            fault = _fault_event(table, path, where, formation, present, duration, anchors, power)
+            if isinstance(fault, AnchorPower):
+                power.append(fault)
+            else:
+                losses.append(fault)
+            t_s = fault.t_s
+        else:
+            event = _agent_event(table, path, where, formation, dut_index, present, duration)
+            events.append(event)
+            t_s = event.t_s
+        if t_s < last_t:
             raise FixtureError(path, f"{where}.t_s", "events must be in time order")
-        events.append(AgentEvent(t_s, agent, cast(EventKind, kind), velocity))
-    return tuple(events)
+        last_t = t_s
+    return tuple(events), Faults(tuple(power), tuple(losses))
+
+
+def _event_time(table: dict[str, Any], path: str, where: str, duration: float) -> float:
+    t_s = number(table["t_s"], path, f"{where}.t_s")
+    if not 0.0 <= t_s <= duration:
+        raise FixtureError(path, f"{where}.t_s", f"must be within [0, duration_s] = [0, {duration}], "
+                                                 f"got {t_s}")
+    return t_s
+
+
+def _agent_event(table: dict[str, Any], path: str, where: str, formation: Formation, dut_index: int,
+                 present: tuple[int, ...], duration: float) -> AgentEvent:
+    check_keys(table, path, where, ("t_s", "agent", "kind"), ("velocity",))
+    t_s = _event_time(table, path, where, duration)
+    agent = _agent(table["agent"], path, f"{where}.agent", formation)
+    if agent == dut_index:
+        raise FixtureError(path, f"{where}.agent", "is the DUT, whose motion comes from its own firmware")
+    if agent not in present:
+        raise FixtureError(path, f"{where}.agent",
+                           f"agent {agent} is not in the world (agents = {list(present)})")
+    kind = table["kind"]
+    velocity = (0.0, 0.0, 0.0)
+    if kind == "drift":
+        if "velocity" not in table:
+            raise FixtureError(path, f"{where}.velocity", "missing (a drift needs [vx, vy, vz] in m/s)")
+        velocity = _position(table["velocity"], path, f"{where}.velocity")
+        if math.hypot(*velocity) > 5.0:
+            raise FixtureError(path, f"{where}.velocity", "faster than 5 m/s is not a drift")
+    elif "velocity" in table:
+        raise FixtureError(path, f"{where}.velocity", f"only a drift has a velocity, not {kind!r}")
+    return AgentEvent(t_s, agent, cast(EventKind, kind), velocity)
+
+
+def _fault_event(table: dict[str, Any], path: str, where: str, formation: Formation, present: tuple[int, ...],
+                 duration: float, anchors: AnchorLayout, power: list[AnchorPower]) -> AnchorPower | P2pLoss:
+    """An anchor_off / anchor_on / p2p_loss event (emulator.faults); ``power``: the anchor events so far."""
+    kind = table["kind"]
+    if kind == "p2p_loss":
+        check_keys(table, path, where, ("t_s", "kind", "duration_s", "probability"), ("agent",))
+        t_s = _event_time(table, path, where, duration)
+        length = _positive(table["duration_s"], path, f"{where}.duration_s")
+        if t_s + length > duration + 1e-9:
+            raise FixtureError(path, f"{where}.duration_s", f"the burst ends at {t_s + length:g} s, after the "
+                                                            f"run's duration_s = {duration:g}")
+        probability = number(table["probability"], path, f"{where}.probability")
+        if not 0.0 < probability <= 1.0:
+            raise FixtureError(path, f"{where}.probability", f"must be in (0, 1], got {probability}")
+        receiver = None
+        if "agent" in table:
+            index = _agent(table["agent"], path, f"{where}.agent", formation)
+            if index not in present:
+                raise FixtureError(path, f"{where}.agent",
+                                   f"agent {index} is not in the world (agents = {list(present)})")
+            receiver = agent_name(formation.ids[index])
+        return P2pLoss(t_s, length, probability, receiver)
+    check_keys(table, path, where, ("t_s", "kind", "anchor"), ())
+    t_s = _event_time(table, path, where, duration)
+    ids = [a.id for a in anchors.anchors]
+    anchor = table["anchor"]
+    if not isinstance(anchor, int) or isinstance(anchor, bool) or anchor not in ids:
+        raise FixtureError(path, f"{where}.anchor", f"must be an anchor id of layout {anchors.name!r} "
+                                                    f"({', '.join(map(str, ids))}), got {anchor!r}")
+    previous = [e.kind for e in power if e.anchor == anchor]
+    if previous and previous[-1] == kind:
+        state = "off" if kind == "anchor_off" else "on"
+        raise FixtureError(path, f"{where}.kind", f"anchor {anchor} is already switched {state} "
+                                                  "(anchor_off and anchor_on alternate per anchor)")
+    return AnchorPower(t_s, anchor, cast(AnchorPowerKind, kind))
+
+
+def _pinned_drifts(value: object, path: str, clocks: ClockParams, anchors: AnchorLayout, formation: Formation,
+                   present: tuple[int, ...]) -> tuple[tuple[str, float], ...]:
+    """``[clocks] drift_ppm``: device name = drift (ppm), each a device of the world, within the range."""
+    table = _table(value, path, "clocks.drift_ppm")
+    devices = [DeviceId("anchor", a.id).name for a in anchors.anchors]
+    devices += [agent_name(formation.ids[i]) for i in present]
+    pinned: list[tuple[str, float]] = []
+    for key, ppm in table.items():
+        where = f"clocks.drift_ppm.{key}"
+        try:
+            name = DeviceId.parse(key).name
+        except ValueError:
+            name = key
+        if name not in devices:
+            raise FixtureError(path, where, f"is not a device of this world ({', '.join(devices)})")
+        drift = number(ppm, path, where)
+        if abs(drift) > clocks.max_drift_ppm:
+            raise FixtureError(path, where, f"{drift:g} ppm is beyond clocks.max_drift_ppm = "
+                                            f"{clocks.max_drift_ppm:g}")
+        pinned.append((name, drift))
+    return tuple(pinned)
 
 
 __all__ = ["DutSpec", "P2pSpec", "Scenario", "load_scenario"]

@@ -67,6 +67,7 @@ from emulator.codecs.pack import Remote, pack_p2p_frame
 from emulator.codecs.tdoa3 import Tdoa3Packet
 from emulator.constants import ANTENNA_DELAY_TICKS, MASK40, SPEED_OF_LIGHT
 from emulator.device import DeviceId, agent_name
+from emulator.faults import P2pBursts
 from emulator.neighbours import Swarm
 from emulator.scenario import Scenario
 from emulator.types import Vec3
@@ -138,6 +139,8 @@ class WorldStats:
     """Receptions lost at listeners, by cause: bernoulli, burst, collision, half_duplex."""
     late_injections: int = 0
     """DUT frames injected for a time the world had already passed."""
+    p2p_burst_losses: int = 0
+    """P2P receptions lost to the scenario's ``p2p_loss`` bursts (emulator.faults), besides ``losses``."""
 
     @property
     def receptions(self) -> int:
@@ -285,6 +288,8 @@ class World:
             self._stats.received[name] = 0
         self._lost_bernoulli = self._lost_burst = self._lost_collision = self._lost_half_duplex = 0
         """Receptions lost since :attr:`stats` last took the count, by cause (native ints in the hot loop)."""
+        self._bursts = P2pBursts(scenario.faults.p2p_losses, self.seed) if scenario.faults.p2p_losses else None
+        """The scenario's bursts of P2P loss (emulator.faults), if any."""
         self._refresh_period = scenario.swarm.dt_s
         self._next_refresh = 0.0
         self._loop_time = -WARMUP_S
@@ -297,16 +302,19 @@ class World:
         for spec in self.scenario.anchors.anchors:
             identity = DeviceId("anchor", spec.id)
             name, code = identity.name, identity.code
-            clock = Dw1000Clock.draw(generator(self.seed, Purpose.CLOCK, code), clocks, start_s=-WARMUP_S)
+            clock = Dw1000Clock.draw(generator(self.seed, Purpose.CLOCK, code), clocks, start_s=-WARMUP_S,
+                                     drift_ppm=self.scenario.faults.pinned_drift(name))
             boot = -WARMUP_S + float(generator(self.seed, Purpose.ANCHOR_SCHEDULE, code, 0).uniform(0.0, 1.0))
             radio = AnchorRadio(spec.id, spec.position, clock, boot,
                                 generator(self.seed, Purpose.ANCHOR_SCHEDULE, code),
-                                generator(self.seed, Purpose.ANCHOR_LISTS, code))
+                                generator(self.seed, Purpose.ANCHOR_LISTS, code),
+                                self.scenario.faults.outages(spec.id))
             self._anchors[name] = radio
             self._clocks[name] = clock
             device = self._device[name] = _Device(name, spec.position, radio, -1)
             self._stats.frames_sent[name] = 0
-            self._push_setup(radio.next_setup_s, device)
+            if radio.next_setup_s < _INF:
+                self._push_setup(radio.next_setup_s, device)
 
     def _build_agents(self) -> None:
         sc = self.scenario
@@ -320,7 +328,7 @@ class World:
         for name, index in self._agent_index.items():
             code = DeviceId("agent", self._radio_ids[index]).code
             self._clocks[name] = Dw1000Clock.draw(generator(self.seed, Purpose.CLOCK, code), sc.clocks,
-                                                  start_s=-WARMUP_S)
+                                                  start_s=-WARMUP_S, drift_ppm=sc.faults.pinned_drift(name))
             self._agents.append(_Device(name, sc.starts[index], None, index))
             self._device[name] = self._agents[-1]
             self._stats.frames_sent[name] = 0
@@ -455,7 +463,8 @@ class World:
 
     def _anchor_setup(self, device: _Device, radio: AnchorRadio) -> None:
         tx = radio.transmit()
-        self._push_setup(radio.next_setup_s, device)
+        if radio.next_setup_s < _INF:  # inf: switched off for good (emulator.faults)
+            self._push_setup(radio.next_setup_s, device)
         on_air = self._put_on_air(device, tx.setup_s, tx.tx_s, tx.frame, _TDOA3)
         on_air.set_tdoa3(radio.anchor_id, tx.seq, tx.tx_time, tx.remotes)
 
@@ -550,6 +559,7 @@ class World:
         # The sender's agent index when the emulated agents may hear its position, else -1.
         heard_from = on_air.sender_index if position is not None else -1
         returned_until = self._returned_until
+        bursts = self._bursts if position is not None else None
         for i, spec in enumerate(on_air.listeners):
             link = spec.link
             cause = link.loss()  # every listener's link moves on by one frame, lost or not
@@ -557,6 +567,9 @@ class World:
                 cause = lost.get(spec.name, cause)
             if cause is not None:
                 self._count_loss(cause)
+                continue
+            if bursts is not None and bursts.lost(spec.name, air.rmarker_s):
+                self._stats.p2p_burst_losses += 1
                 continue
             spec.received += 1
             t_arr = arrivals[i]

@@ -201,7 +201,8 @@ def _with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
     """The scenario run for ``duration_s`` virtual seconds (None: its own duration_s)."""
     if duration_s is None:
         return scenario
-    last = max([e.t_s for e in scenario.events] + [scenario.dut.missing_from_s or 0.0])
+    last = max([e.t_s for e in scenario.events] + [t for t, _ in scenario.faults.timeline()]
+               + [scenario.dut.missing_from_s or 0.0])
     if not duration_s > 0.0 or last > duration_s:
         reason = f"cannot run for {duration_s:g} s: must be > 0 and reach every event (last at {last:g} s)"
         raise FixtureError(scenario.path, "duration_s", reason)
@@ -266,7 +267,9 @@ class _Loop:
         self.notes: list[str] = []
         self.t_s = 0.0
         self._missing_done = sc.dut.missing_from_s is None or not sc.dut.ral
-        self._events = list(sc.events)
+        self._events = sorted([(e.t_s, event_text(sc, e)) for e in sc.events] + sc.faults.timeline(),
+                              key=lambda event: event[0])
+        """(t_s, text) of the scenario's events and faults (emulator.faults), for /events."""
         self._next_truth = 0.0
         self._next_health = HEALTH_PERIOD_S
 
@@ -320,9 +323,9 @@ class _Loop:
     def before_window(self, t_s: float) -> None:
         """Scenario events and the bench's own param changes due at the window start."""
         sc = self.scenario
-        while self._events and self._events[0].t_s <= t_s + 1e-9:
-            event = self._events.pop(0)
-            self.rec.put(self.rec.recorder.event, _ns(event.t_s), "scenario", event_text(sc, event))
+        while self._events and self._events[0][0] <= t_s + 1e-9:
+            at, text = self._events.pop(0)
+            self.rec.put(self.rec.recorder.event, _ns(at), "scenario", text)
         if not self._missing_done and sc.dut.missing_from_s is not None and sc.dut.missing_agent is not None \
                 and t_s >= sc.dut.missing_from_s - 1e-9:
             self._missing_done = True

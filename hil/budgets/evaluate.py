@@ -38,6 +38,7 @@ SIGNALS: Mapping[str, str] = {
     "x": "stateEstimate.x",
     "y": "stateEstimate.y",
     "z": "stateEstimate.z",
+    "sp_status": "fc.spStatus",
 }
 """DUT log variables the budgets and the report read ("group.name"), wherever the run put them (any
 log block).
@@ -202,6 +203,30 @@ def _convergence_time(run: Run, budget: Budget, window: tuple[float, float]) -> 
     return m.convergence_time(t[keep], errors[keep], budget.param("threshold_m"), budget.param("hold_s"))
 
 
+RAL_STATUSES = (2, 3)
+"""fc.spStatus of a setpoint whose law inferred a neighbour by RAL: FC_SP_RAL and FC_SP_RAL_DEGENERATE
+(fc_setpoint_status_t, firmware/core/include/fc_core.h)."""
+
+
+def _ral_detection(run: Run, budget: Budget, window: tuple[float, float]) -> m.Measurement:
+    t, (status,) = run.signals("sp_status")
+    keep = _inside(t, window)
+    return m.time_to_first(t[keep], np.isin(status[keep], RAL_STATUSES), window[0])
+
+
+def _position_recovery(run: Run, budget: Budget, window: tuple[float, float]) -> m.Measurement:
+    t_est, est = run.signals("x", "y", "z")
+    keep = _inside(t_est, window)
+    t_truth, truth = run.truth()
+    if t_truth.size < 2:
+        raise MissingDataError("fewer than two truth samples")
+    t, errors = m.tracking_errors(t_est[keep], np.column_stack(est)[keep], t_truth, truth, budget.param("axes"))
+    converged = m.convergence_time(t, errors, budget.param("threshold_m"), budget.param("hold_s"))
+    if math.isfinite(converged.value):
+        return m.Measurement(converged.value - window[0], converged.samples)
+    return converged
+
+
 Extractor = Callable[[Run, Budget, tuple[float, float]], m.Measurement]
 
 EXTRACTORS: Mapping[str, Extractor] = {
@@ -214,6 +239,8 @@ EXTRACTORS: Mapping[str, Extractor] = {
     "position_rmse_m": _position_rmse,
     "formation_rmse_m": _formation_rmse,
     "convergence_time_s": _convergence_time,
+    "ral_detection_time_s": _ral_detection,
+    "position_recovery_time_s": _position_recovery,
 }
 """How each metric of spec.METRICS gets its arrays from a recording."""
 
@@ -312,6 +339,7 @@ def record_results(recorder: Recorder, t_ns: int, results: Iterable[BudgetResult
 
 __all__ = [
     "EXTRACTORS",
+    "RAL_STATUSES",
     "SIGNALS",
     "BudgetResult",
     "MissingDataError",

@@ -71,10 +71,17 @@ def tracking_rmse(t_est: FloatArray, est: FloatArray, t_truth: FloatArray, truth
     """
     if t_truth.size < 2:
         return _undefined(0, "fewer than two truth samples")
+    return rmse(tracking_errors(t_est, est, t_truth, truth, axes)[1])
+
+
+def tracking_errors(t_est: FloatArray, est: FloatArray, t_truth: FloatArray, truth: FloatArray,
+                    axes: str) -> tuple[FloatArray, FloatArray]:
+    """(t, RSE) of an estimate against the truth interpolated at the estimate times, the estimate
+    samples within the span of the truth only (``t_truth`` must hold two samples or more)."""
     inside = (t_est >= t_truth[0]) & (t_est <= t_truth[-1])
     times = t_est[inside]
     ref = np.column_stack([np.interp(times, t_truth, truth[:, k]) for k in range(3)])
-    return rmse(rse(est[inside] - ref, np.zeros(3), axes))
+    return times, rse(est[inside] - ref, np.zeros(3), axes)
 
 
 def convergence_time(t: FloatArray, errors: FloatArray, threshold: float,
@@ -96,6 +103,17 @@ def convergence_time(t: FloatArray, errors: FloatArray, threshold: float,
         if held:
             return Measurement(float(t[start]), int(t.size))
     return Measurement(math.inf, int(t.size))
+
+
+def time_to_first(t: FloatArray, hit: npt.NDArray[np.bool_], start_s: float) -> Measurement:
+    """Seconds from ``start_s`` to the first sample where ``hit`` holds; +inf if it never does (a
+    definite failure, not a missing value)."""
+    if t.size == 0:
+        return _undefined(0, "no samples in the window")
+    found = np.flatnonzero(hit)
+    if found.size == 0:
+        return Measurement(math.inf, int(t.size))
+    return Measurement(float(t[found[0]]) - start_s, int(t.size))
 
 
 def minimum(values: FloatArray) -> Measurement:
@@ -173,5 +191,7 @@ __all__ = [
     "rate_ratio_error",
     "rmse",
     "rse",
+    "time_to_first",
+    "tracking_errors",
     "tracking_rmse",
 ]

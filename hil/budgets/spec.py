@@ -87,6 +87,11 @@ METRICS: Mapping[str, MetricSpec] = {
     "convergence_time_s": MetricSpec(
         "s", "bench", 50, "first time the DUT's RSE is below threshold_m and stays below",
         params=_RSE_PARAMS),
+    "ral_detection_time_s": MetricSpec(
+        "s", "bench", 2, "from the window start to the first fc.spStatus sample of a RAL-inferred setpoint"),
+    "position_recovery_time_s": MetricSpec(
+        "s", "bench", 50, "from the window start until the position estimate's error is below threshold_m "
+                          "and stays below", params=_RSE_PARAMS),
 }
 """Every metric the evaluator knows. Parameter defaults: axes "xyz", threshold_m 0.10, hold_s none."""
 
