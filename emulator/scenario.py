@@ -119,7 +119,7 @@ class Scenario:
     channel: ChannelParams
     clocks: ClockParams
     events: tuple[AgentEvent, ...]
-    faults: Faults = Faults()
+    faults: Faults = dataclasses.field(default_factory=Faults)
 
     def agent_name(self, index: int) -> str:
         """Device name of formation agent ``index``."""
@@ -428,8 +428,8 @@ def _fault_event(table: dict[str, Any], path: str, where: str, formation: Format
         t_s = _event_time(table, path, where, duration)
         length = _positive(table["duration_s"], path, f"{where}.duration_s")
         if t_s + length > duration + 1e-9:
-            raise FixtureError(path, f"{where}.duration_s", f"the burst ends at {t_s + length:g} s, after the "
-                                                            f"run's duration_s = {duration:g}")
+            ends = f"the burst ends at {t_s + length:g} s, after the run's duration_s = {duration:g}"
+            raise FixtureError(path, f"{where}.duration_s", ends)
         probability = number(table["probability"], path, f"{where}.probability")
         if not 0.0 < probability <= 1.0:
             raise FixtureError(path, f"{where}.probability", f"must be in (0, 1], got {probability}")

@@ -288,7 +288,8 @@ class World:
             self._stats.received[name] = 0
         self._lost_bernoulli = self._lost_burst = self._lost_collision = self._lost_half_duplex = 0
         """Receptions lost since :attr:`stats` last took the count, by cause (native ints in the hot loop)."""
-        self._bursts = P2pBursts(scenario.faults.p2p_losses, self.seed) if scenario.faults.p2p_losses else None
+        losses = scenario.faults.p2p_losses
+        self._bursts = P2pBursts(losses, self.seed) if losses else None
         """The scenario's bursts of P2P loss (emulator.faults), if any."""
         self._refresh_period = scenario.swarm.dt_s
         self._next_refresh = 0.0

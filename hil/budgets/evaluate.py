@@ -220,7 +220,8 @@ def _position_recovery(run: Run, budget: Budget, window: tuple[float, float]) ->
     t_truth, truth = run.truth()
     if t_truth.size < 2:
         raise MissingDataError("fewer than two truth samples")
-    t, errors = m.tracking_errors(t_est[keep], np.column_stack(est)[keep], t_truth, truth, budget.param("axes"))
+    axes = budget.param("axes")
+    t, errors = m.tracking_errors(t_est[keep], np.column_stack(est)[keep], t_truth, truth, axes)
     converged = m.convergence_time(t, errors, budget.param("threshold_m"), budget.param("hold_s"))
     if math.isfinite(converged.value):
         return m.Measurement(converged.value - window[0], converged.samples)
