@@ -29,6 +29,10 @@ the radio listens, or its own TX done - transmit if ``nextTxTick < now`` in ms; 
 ``nextTxTick = now + (rand() % 10 - 5)``, whose negative half means "due at once", docs/lps_tdoa3.md §6.3).
 Both set up at the event and transmit 500 us later (system time + 500 us).
 
+Faults (:mod:`emulator.faults`, from the scenario): anchors switched off and on (their radios stop
+transmitting and receiving, and boot afresh), bursts of P2P loss (drawn at each P2P listener after
+its link's own loss draw, so the channel's draws do not change), and clocks with a pinned drift.
+
 Frames the DUT sends (:meth:`World.inject_tx`) are put on the air at the time given. One given
 for a time the world has already passed still reaches the neighbours and still collides with
 frames that have not settled, but cannot undo a reception already delivered: such frames are

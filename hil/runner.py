@@ -11,7 +11,8 @@ Order (nothing starts before every input is valid):
    params, log blocks;
 4. the loop, one window at a time: ``world.advance`` -> UWB_RX (+ IDEAL_POS) -> ADVANCE -> ACK;
    SETPOINT -> plant, UWB_TX -> ``world.inject_tx``, log samples, truth at 100 Hz, scenario
-   events and fc.missingDrone at ``dut.missing_from_s`` on /events, bench health;
+   events and faults (emulator.faults) and fc.missingDrone at ``dut.missing_from_s`` on /events,
+   bench health;
 5. the budgets judged on the recording (``/budgets``), the table printed, the report written.
 
 A DUT that stops answering ends the run with "DUT link lost at t = … s" and a finished, valid

@@ -81,6 +81,24 @@ def test_rmse_is_at_least_the_mean_and_at_most_the_max(values: list[float]) -> N
     assert errors.mean() - 1e-9 <= value <= errors.max() + 1e-9
 
 
+def test_time_to_first_counts_from_the_window_start_and_never_is_infinite() -> None:
+    t = np.array([12.0, 12.25, 12.5, 12.75])
+    result = m.time_to_first(t, np.array([False, False, True, True]), 12.0)
+    assert result.value == 0.5 and result.samples == 4
+    assert m.time_to_first(t, np.zeros(4, dtype=bool), 12.0).value == math.inf
+    assert math.isnan(m.time_to_first(np.empty(0), np.empty(0, dtype=bool), 12.0).value)
+
+
+def test_tracking_errors_are_the_rse_at_the_estimate_times_inside_the_truth() -> None:
+    t_truth = np.array([0.0, 10.0])
+    truth = np.array([[0.0, 0.0, 1.0], [10.0, 0.0, 1.0]])
+    t_est = np.array([-1.0, 5.0, 7.5])
+    est = np.column_stack([t_est, np.full(3, 0.4), np.ones(3)])  # 0.4 m off in y
+    times, errors = m.tracking_errors(t_est, est, t_truth, truth, "xy")
+    assert times.tolist() == [5.0, 7.5]
+    assert errors == pytest.approx([0.4, 0.4])
+
+
 def test_minimum() -> None:
     assert m.minimum(np.array([425.0, 380.0, 401.0])) == m.Measurement(380.0, 3)
     assert math.isnan(m.minimum(np.empty(0)).value)
