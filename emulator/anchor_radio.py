@@ -114,15 +114,20 @@ class AnchorRadio:
     """One anchor: its schedule, its view of the other anchors, and the packets it sends."""
 
     def __init__(self, anchor_id: int, position: Vec3, clock: Dw1000Clock,
-                 boot_s: float, schedule_rng: np.random.Generator, lists_rng: np.random.Generator) -> None:
+                 boot_s: float, schedule_rng: np.random.Generator, lists_rng: np.random.Generator,
+                 reported: Vec3 | None = None) -> None:
         self.anchor_id = anchor_id
         self.position = position
+        """The true position (what the ranging uses)."""
+        self.reported: Vec3 = position if reported is None else reported
+        """The position the anchor was configured with and broadcasts (LPP): the truth plus the
+        survey error (docs/uwb_realism.md §2, ``ChannelParams.survey_error_m``)."""
         self.clock = clock
         self.boot_s = boot_s
         # A frame is the MAC header, the payload and the position LPP (``tdoa3.pack_frame``): the
         # first and the last are the same in every packet of this anchor, so they are packed once.
         self._header = anchor_header_bytes(anchor_id)
-        self._position_lpp = pack_position(position, "tdoa3.position")
+        self._position_lpp = pack_position(self.reported, "tdoa3.position")
         self._delays = Draws(lambda n: schedule_rng.integers(0, DELAY_RANDOM_INTERVAL_MS, n))
         self._lists_rng = lists_rng
         self.seq = 0
@@ -239,7 +244,7 @@ class AnchorRadio:
         seq = self.seq = (self.seq + 1) & 0x7F
         remotes = self._remote_entries()
         frame = self._header + pack_tdoa3_payload(seq, tx_time, remotes, None) + self._position_lpp
-        return AnchorTx(setup_s, tx_ticks, self.clock.time_of(tx_ticks), seq, tx_time, remotes, self.position,
+        return AnchorTx(setup_s, tx_ticks, self.clock.time_of(tx_ticks), seq, tx_time, remotes, self.reported,
                         frame)
 
     def _remote_entries(self) -> tuple[Remote, ...]:

@@ -4,19 +4,26 @@
 Devices are named as :mod:`emulator.device` writes them: anchors ``"A3"``, agents (emulated drones
 and the DUT) their radio id, ``"0x26"``.
 
-Per directed link (:class:`Link`): Bernoulli loss, Gilbert-Elliott burst loss, Gaussian RX-stamp
-noise, rare heavy-tailed (Student-t) timing outliers and a constant NLOS bias. Every effect draws
-from its own pre-drawn block of a Generator seeded by (seed, effect, sender, receiver), so
+Per directed link (:class:`Link`): Bernoulli loss, Gilbert-Elliott burst loss, Gaussian white
+RX-stamp noise (its sigma from the link's geometry, :mod:`emulator.propagation`), a correlated AR(1)
+error, rare heavy-tailed (Student-t) timing outliers and a constant per-link NLOS bias. Every effect
+draws from its own pre-drawn block of a Generator seeded by (seed, effect, sender, receiver), so
 switching one effect on or off, or adding a device, leaves the draws of every other effect and
-link unchanged. Per receiver (:class:`AirSpace`): frames whose air time overlaps at a receiver
-are both lost there, and a device hears nothing from the moment it sets up a transmission until
-its frame has left the antenna (half duplex).
+link unchanged. Per device (:class:`Channel`): an antenna pattern, an antenna-delay error and, for an
+anchor, the survey error of the position it broadcasts, each from its own Generator. Per receiver
+(:class:`AirSpace`): frames whose air time overlaps at a receiver are lost there unless one is
+``capture_ratio_db`` stronger (capture), and a device hears nothing from the moment it sets up a
+transmission until its frame has left the antenna (half duplex).
+
+Every default cites its source (docs/uwb_realism.md; ``hil channel-report`` prints what the default
+channel gives beside the published figures).
 """
 
 from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Final
@@ -27,6 +34,7 @@ from emulator.constants import METERS_PER_TICK
 from emulator.device import DeviceId
 from emulator.errors import FixtureError
 from emulator.fixture import number
+from emulator.propagation import MATERIALS, AntennaPattern, Device, Geometry, Obstacle
 
 SFD_SYMBOLS: Final = 8
 """Start-of-frame delimiter length in symbols (6.8 Mbit/s mode)."""
@@ -51,8 +59,47 @@ class ChannelParams:
     below the tag's 0.03 ppm clock-correction gate (38 ticks over 20 ms, docs/lps_tdoa3.md §4.3).
     """
 
-    rx_noise_ticks: float = 2.0
-    """Standard deviation of Gaussian noise on every RX timestamp, DW1000 ticks (1 tick = 4.69 mm)."""
+    rx_noise_ticks: float = 5.0
+    """Standard deviation of the white noise on every RX timestamp at ``noise_ref_distance_m``, DW1000
+    ticks (1 tick = 4.69 mm). Calibrated with ``hil channel-report`` so that the tag's TDoA noise is the
+    robust sigma of 4-6 cm of docs/uwb_realism.md §2."""
+    noise_ref_distance_m: float = 3.0
+    """Distance at which the white noise is ``rx_noise_ticks`` (about the middle of the cage's links)."""
+    noise_distance_exponent: float = 0.5
+    """The white noise grows as (d / noise_ref_distance_m) ** exponent (d floored at 0.5 m): weaker
+    signal, later first-path detection. 0.5 spans "a few centimetres to about 0.1 m" of
+    docs/uwb_realism.md §2 over the cage's 0.5-6 m."""
+    correlated_noise_ticks: float = 4.0
+    """Stationary standard deviation of the correlated (AR(1)) error of each link, ticks: "successive
+    errors are correlated", docs/uwb_realism.md §2."""
+    correlation: float = 0.9
+    """AR(1) coefficient from one frame of a link to the next (0.9: about 10 frames, 0.2 s for an anchor),
+    docs/uwb_realism.md §2."""
+    pattern_bias_m: float = 0.035
+    """Standard deviation over directions of each device's antenna-pattern bias, metres. Sized with
+    ``hil channel-report`` so that the per-pair biases in flight spread with about 0.1 m,
+    docs/uwb_realism.md §2."""
+    antenna_delay_error_m: float = 0.015
+    """Standard deviation of each device's antenna-delay error (true delay minus the nominal K),
+    metres: part of the constant static offset of docs/uwb_realism.md §2."""
+    survey_error_m: float = 0.015
+    """Standard deviation per axis of the error of the anchor positions the anchors broadcast (LPP)
+    against the true ones the ranging uses, metres: a tape-measured cage, inside the static offset
+    budget of docs/uwb_realism.md §2."""
+    capture_ratio_db: float = 6.0
+    """Of two frames overlapping at a receiver, the one whose power (free-space path loss) is at least
+    this much above the other's is still received (capture, docs/uwb_realism.md §5); closer to each
+    other both are lost."""
+    rx_turnaround_s: float = 0.0012
+    """After a receiver delivered a frame it hears nothing for this long: the MCU reads the frame and
+    its stamp, runs the engine and only then re-arms the receiver (docs/crazyflie.md §3, step 4;
+    docs/lps_tdoa3.md §7). Calibrated with ``hil channel-report`` on the tag's rate of about 200 TDoA/s
+    with 8 anchors, docs/uwb_realism.md §2."""
+    anchor_rx_turnaround_s: float = 0.0
+    """The same for an anchor (its node firmware only stores the packet's stamps before re-arming).
+    0 by default: no published figure; an anchor's turnaround makes its losses coincide with the
+    tag's (both re-arm after the same frame), which the real gross-error share rules out
+    (docs/uwb_realism.md §2, well under 1 %)."""
     outlier_probability: float = 0.002
     """Probability that one reception carries a heavy-tailed (Student-t) timing outlier."""
     outlier_scale_m: float = 0.3
@@ -70,7 +117,8 @@ class ChannelParams:
     nlos: tuple[NlosLink, ...] = ()
     """Per-link non-line-of-sight biases."""
     collisions: bool = True
-    """Frames overlapping in air time at a receiver are both lost; a transmitter cannot receive."""
+    """Frames overlapping in air time at a receiver are lost there (unless one captures the receiver,
+    ``capture_ratio_db``); a transmitter cannot receive."""
     bitrate_bps: float = 6.8e6
     """PHY data rate (DW1000 mode SHORTDATA_FAST_ACCURACY)."""
     preamble_symbols: int = 128
@@ -105,18 +153,24 @@ class ChannelParams:
         return params
 
     def validate(self, path: str, prefix: str = "channel") -> None:
-        """Reject physically meaningless values."""
+        """Reject physically meaningless values, naming the field and its allowed range."""
         for name in ("outlier_probability", "loss_probability", "burst_enter_probability",
                      "burst_exit_probability", "burst_loss_probability"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise FixtureError(path, f"{prefix}.{name}", f"must be a probability in [0, 1], got {value}")
-        for name in ("rx_noise_ticks", "outlier_scale_m"):
-            if getattr(self, name) < 0.0:
-                raise FixtureError(path, f"{prefix}.{name}", "must not be negative")
         for name in ("outlier_dof", "bitrate_bps", "symbol_ns"):
             if getattr(self, name) <= 0.0:
                 raise FixtureError(path, f"{prefix}.{name}", "must be positive")
+        for name, high in _RANGES.items():
+            value = getattr(self, name)
+            if not (math.isfinite(value) and 0.0 <= value <= high):
+                raise FixtureError(path, f"{prefix}.{name}", f"must be within [0, {high:g}], got {value}")
+        if not 0.0 <= self.correlation < 1.0:
+            raise FixtureError(path, f"{prefix}.correlation",
+                               f"must be within [0, 1), got {self.correlation}")
+        if not (math.isfinite(self.noise_ref_distance_m) and self.noise_ref_distance_m > 0.0):
+            raise FixtureError(path, f"{prefix}.noise_ref_distance_m", "must be positive")
 
     def airtime_s(self, frame_len: int) -> float:
         """Air time of a frame of ``frame_len`` MAC bytes (FCS added here): preamble + SFD + PHR + data."""
@@ -132,14 +186,34 @@ class ChannelParams:
         return PHR_S + (frame_len + 2) * 8 / self.bitrate_bps
 
 
+_RANGES: Final = {
+    "rx_noise_ticks": 30.0,  # beyond, the tag's 0.03 ppm clock-correction gate rejects most samples
+    "correlated_noise_ticks": 30.0,
+    "noise_distance_exponent": 3.0,
+    "pattern_bias_m": 1.0,
+    "antenna_delay_error_m": 1.0,
+    "survey_error_m": 1.0,
+    "capture_ratio_db": 60.0,
+    "rx_turnaround_s": 0.01,
+    "anchor_rx_turnaround_s": 0.01,
+    "outlier_scale_m": 100.0,
+}
+"""Upper bounds of the non-negative parameters (their lower bound is 0)."""
+
+
 NOISE_FREE: Final = ChannelParams(
     rx_noise_ticks=0.0,
+    correlated_noise_ticks=0.0,
+    pattern_bias_m=0.0,
+    antenna_delay_error_m=0.0,
+    survey_error_m=0.0,
+    rx_turnaround_s=0.0,
     outlier_probability=0.0,
     loss_probability=0.0,
     burst_enter_probability=0.0,
     collisions=False,
 )
-"""A channel with no noise, loss or collisions: only geometry, clocks and timestamp quantisation."""
+"""A channel with no noise, bias, loss or collisions: only geometry, clocks and timestamp quantisation."""
 
 
 def _nlos_links(value: object, path: str, where: str) -> tuple[NlosLink, ...]:
@@ -173,11 +247,16 @@ class Purpose:
     NOISE: Final = 3
     OUTLIER: Final = 4
     OUTLIER_SIZE: Final = 5
+    CORRELATED: Final = 6
+    PATTERN: Final = 7
+    ANTENNA_DELAY: Final = 8
+    OBSTACLE: Final = 9
     CLOCK: Final = 10
     ANCHOR_SCHEDULE: Final = 11
     ANCHOR_LISTS: Final = 12
     P2P_SCHEDULE: Final = 13
     SWARM: Final = 14
+    SURVEY: Final = 15
 
 
 def generator(seed: int, purpose: int, *keys: int) -> np.random.Generator:
@@ -219,6 +298,8 @@ class Link:
     """
 
     __slots__ = (
+        "_ar",
+        "_ar_started",
         "_bad",
         "_causes",
         "_ci",
@@ -228,6 +309,7 @@ class Link:
         "_keys",
         "_params",
         "_seed",
+        "_white",
         "bias_ticks",
         "rx",
         "tx",
@@ -245,6 +327,9 @@ class Link:
         self._generators: dict[int, np.random.Generator] = {}
         self._causes: list[str | None] = []
         self._errors: list[float] = []
+        self._white: list[float] = []
+        self._ar = 0.0
+        self._ar_started = False
         self._ci = 0
         self._ei = 0
 
@@ -257,14 +342,15 @@ class Link:
         self._ci = i + 1
         return self._causes[i]
 
-    def error_ticks(self) -> float:
-        """Timing error of one RX stamp on this link, ticks: noise + outlier + NLOS bias."""
+    def error_ticks(self, sigma_ticks: float) -> float:
+        """Random timing error of one RX stamp on this link, ticks: white noise of ``sigma_ticks`` (the
+        caller's, from the link's geometry) + the link's correlated error + outlier + NLOS bias."""
         i = self._ei
         if i == len(self._errors):
-            self._errors = self._error_block()
+            self._errors, self._white = self._error_block()
             i = 0
         self._ei = i + 1
-        return self._errors[i]
+        return self._errors[i] + sigma_ticks * self._white[i]
 
     def _generator(self, purpose: int) -> np.random.Generator:
         """The Generator of one effect of this link (a :class:`Purpose`), made on first use."""
@@ -292,28 +378,50 @@ class Link:
                     causes[k] = "bernoulli"
         return causes
 
-    def _error_block(self) -> list[float]:
+    def _error_block(self) -> tuple[list[float], list[float]]:
+        """The next block: (bias + correlated + outlier, standard-normal white draws)."""
         p = self._params
         errors = np.full(_BLOCK, self.bias_ticks)
-        if p.rx_noise_ticks > 0.0:
-            errors += p.rx_noise_ticks * self._generator(Purpose.NOISE).standard_normal(_BLOCK)
+        white = (self._generator(Purpose.NOISE).standard_normal(_BLOCK) if p.rx_noise_ticks > 0.0
+                 else np.zeros(_BLOCK))
+        if p.correlated_noise_ticks > 0.0:
+            # AR(1) per frame: x_k = rho x_(k-1) + sqrt(1 - rho^2) sigma w_k, stationary from the first frame.
+            rho = p.correlation
+            steps = self._generator(Purpose.CORRELATED).standard_normal(_BLOCK).tolist()
+            kick = p.correlated_noise_ticks * math.sqrt(1.0 - rho * rho)
+            x = self._ar
+            started = self._ar_started
+            values = [0.0] * _BLOCK
+            for k in range(_BLOCK):
+                x = rho * x + kick * steps[k] if started else p.correlated_noise_ticks * steps[k]
+                started = True
+                values[k] = x
+            self._ar = x
+            self._ar_started = True
+            errors += np.array(values)
         if p.outlier_probability > 0.0:
             # Sizes are drawn for the hits only: most blocks have none or one.
             hits = np.flatnonzero(self._generator(Purpose.OUTLIER).random(_BLOCK) < p.outlier_probability)
             if len(hits):
                 sizes = self._generator(Purpose.OUTLIER_SIZE).standard_t(p.outlier_dof, len(hits))
                 errors[hits] += sizes * (p.outlier_scale_m / METERS_PER_TICK)
-        values: list[float] = errors.tolist()
-        return values
+        values_out: list[float] = errors.tolist()
+        white_out: list[float] = white.tolist()
+        return values_out, white_out
 
 
 class Channel:
-    """All links of one world, created on first use."""
+    """All links of one world, and the drawn constants of its devices, created on first use."""
 
-    def __init__(self, params: ChannelParams, seed: int) -> None:
+    def __init__(self, params: ChannelParams, seed: int, obstacles: tuple[Obstacle, ...] = ()) -> None:
         self.params = params
         self.seed = seed
+        self.obstacles = obstacles
         self._links: dict[tuple[str, str], Link] = {}
+        self._devices: dict[str, Device] = {}
+        self._obstacle_bias: dict[tuple[str, str, int], float] = {}
+        self.geometry = Geometry(params.rx_noise_ticks, params.noise_ref_distance_m,
+                                 params.noise_distance_exponent, obstacles, self._obstacle_bias)
 
     def link(self, tx: str, rx: str) -> Link:
         """The directed link tx -> rx."""
@@ -321,13 +429,44 @@ class Channel:
         found = self._links.get(key)
         if found is None:
             found = self._links[key] = Link(self.params, self.seed, tx, rx)
+            self.device(tx)
+            self.device(rx)
+            self._draw_obstacle_biases(tx, rx)
         return found
+
+    def device(self, name: str) -> Device:
+        """The antenna pattern and antenna-delay error of device ``name``, drawn on first use."""
+        found = self._devices.get(name)
+        if found is None:
+            code = DeviceId.parse(name).code
+            p = self.params
+            pattern = AntennaPattern(generator(self.seed, Purpose.PATTERN, code), p.pattern_bias_m)
+            delay = p.antenna_delay_error_m * float(generator(self.seed, Purpose.ANTENNA_DELAY, code)
+                                                    .standard_normal())
+            found = self._devices[name] = Device(pattern, delay)
+        return found
+
+    def survey_offset(self, name: str) -> tuple[float, float, float]:
+        """How far the position anchor ``name`` broadcasts is from its true one (metres per axis)."""
+        drawn = generator(self.seed, Purpose.SURVEY, DeviceId.parse(name).code).standard_normal(3)
+        x, y, z = (self.params.survey_error_m * drawn).tolist()
+        return (x, y, z)
+
+    def _draw_obstacle_biases(self, tx: str, rx: str) -> None:
+        a, b = sorted((tx, rx))
+        codes = (DeviceId.parse(a).code, DeviceId.parse(b).code)
+        for k, obstacle in enumerate(self.obstacles):
+            if (a, b, k) not in self._obstacle_bias:
+                material = MATERIALS[obstacle.material]
+                rng = generator(self.seed, Purpose.OBSTACLE, *codes, k)
+                self._obstacle_bias[(a, b, k)] = float(rng.uniform(material.bias_min_m, material.bias_max_m))
 
 
 # -- air time ------------------------------------------------------------------------------------
 
-LOSS_PRIORITY: Final = {"half_duplex": 3, "collision": 2, "burst": 1, "bernoulli": 0}
-"""When several causes apply, the reception is counted under the physically first one."""
+LOSS_PRIORITY: Final = {"half_duplex": 4, "collision": 3, "busy": 2, "burst": 1, "bernoulli": 0}
+"""When several causes apply, the reception is counted under the physically first one (``busy``: the
+receiver was still re-arming after the frame it delivered before, ``rx_turnaround_s``)."""
 
 
 class AirFrame:
@@ -358,18 +497,22 @@ class AirFrame:
 class AirSpace:
     """Frames that may still overlap a new one, and the pairwise collision and half-duplex checks.
 
-    ``prop_s(tx, rx)`` gives the propagation delay between two devices; ``max_prop_s`` bounds it.
+    ``prop_s(tx, rx)`` gives the propagation delay between two devices; ``max_prop_s`` bounds it;
+    ``power_db(tx, rx)`` the received power (path loss): of two frames overlapping at a receiver, one
+    at least ``capture_db`` stronger survives there (capture), otherwise both are lost.
     Frames are added in the order their senders set them up, each with the receivers that listen
     for it (a collision is marked only there; half-duplex losses at any sender); a frame stays
     until ``release`` says no frame set up later can reach it.
     """
 
-    def __init__(self, max_prop_s: float, enabled: bool) -> None:
+    def __init__(self, max_prop_s: float, enabled: bool, capture_db: float = math.inf) -> None:
         self.max_prop_s = max_prop_s
         self.enabled = enabled
+        self.capture_db = capture_db
         self._recent: list[tuple[AirFrame, Sequence[str]]] = []
 
-    def add(self, frame: AirFrame, receivers: Sequence[str], prop_s: Callable[[str, str], float]) -> None:
+    def add(self, frame: AirFrame, receivers: Sequence[str], prop_s: Callable[[str, str], float],
+            power_db: Callable[[str, str], float] | None = None) -> None:
         """Put ``frame`` on the air and mark what it destroys (and what destroys it) at each receiver."""
         if not self.enabled:
             return
@@ -379,7 +522,8 @@ class AirSpace:
             if other.end_s + margin <= setup_s or end_s + margin <= other.setup_s:
                 continue
             if other.sender != sender:
-                _check_pair(frame, receivers, other, others, prop_s, margin)
+                _check_pair(frame, receivers, other, others, prop_s, margin, power_db,
+                            self.capture_db if power_db is not None else math.inf)
         self._recent.append((frame, receivers))
 
     def release(self, now_s: float) -> None:
@@ -391,7 +535,8 @@ class AirSpace:
 
 
 def _check_pair(a: AirFrame, a_receivers: Sequence[str], b: AirFrame, b_receivers: Sequence[str],
-                prop_s: Callable[[str, str], float], margin: float) -> None:
+                prop_s: Callable[[str, str], float], margin: float,
+                power_db: Callable[[str, str], float] | None, capture_db: float) -> None:
     # Half duplex: each sender is deaf for its own [setup, end].
     pa = prop_s(a.sender, b.sender)
     if a.start_s + pa < b.end_s and a.end_s + pa > b.setup_s:
@@ -403,13 +548,15 @@ def _check_pair(a: AirFrame, a_receivers: Sequence[str], b: AirFrame, b_receiver
         return
     # Overlapping by more than any propagation delay, they collide at every receiver.
     certain = a.start_s + margin < b.end_s and b.start_s + margin < a.end_s
-    _mark_collisions(a, a_receivers, b, certain, prop_s)
-    _mark_collisions(b, b_receivers, a, certain, prop_s)
+    _mark_collisions(a, a_receivers, b, certain, prop_s, power_db, capture_db)
+    _mark_collisions(b, b_receivers, a, certain, prop_s, power_db, capture_db)
 
 
 def _mark_collisions(frame: AirFrame, receivers: Sequence[str], other: AirFrame, certain: bool,
-                     prop_s: Callable[[str, str], float]) -> None:
-    """Mark ``frame`` lost at each of its receivers where ``other`` overlaps it in air time."""
+                     prop_s: Callable[[str, str], float], power_db: Callable[[str, str], float] | None,
+                     capture_db: float) -> None:
+    """Mark ``frame`` lost at each of its receivers where ``other`` overlaps it in air time, unless it
+    is at least ``capture_db`` stronger there."""
     for rx in receivers:
         if rx in (frame.sender, other.sender):
             continue
@@ -418,6 +565,9 @@ def _mark_collisions(frame: AirFrame, receivers: Sequence[str], other: AirFrame,
             do = prop_s(other.sender, rx)
             if not (frame.start_s + df < other.end_s + do and other.start_s + do < frame.end_s + df):
                 continue
+        if (power_db is not None and capture_db < math.inf
+                and power_db(frame.sender, rx) - power_db(other.sender, rx) >= capture_db):
+            continue
         frame.mark(rx, "collision")
 
 

@@ -26,6 +26,11 @@ docs/lps_tdoa3.md §6.3).
 ``[channel]``: :meth:`emulator.channel.ChannelParams.from_table`. ``[clocks]``:
 :class:`emulator.clock.ClockParams` fields.
 
+``[[obstacle]]`` (the calibrated channel's geometry, :mod:`emulator.propagation`): ``name`` (string),
+``min`` and ``max`` (opposite corners [x, y, z] of an axis-aligned box, metres, min < max on every
+axis), ``material`` (a name of ``emulator.propagation.MATERIALS``: metal, wood, plastic, cardboard,
+foam), ``blocking`` (optional bool: the box blocks the direct path completely, a metal plate).
+
 ``[[event]]``: ``t_s`` (within [0, duration_s]), ``agent`` (index or "0xNN" of an emulated, present
 agent), ``kind`` ("drift" | "silent" | "resume"), ``velocity`` ([vx, vy, vz] m/s, drift only).
 
@@ -51,6 +56,7 @@ from emulator.errors import FixtureError
 from emulator.fixture import check_keys, integer, number, read_fixture, text, vector
 from emulator.formation import Formation, load_formation
 from emulator.neighbours import AgentEvent, EventKind, SwarmParams
+from emulator.propagation import MATERIALS, Obstacle
 from emulator.types import Vec3
 
 Mode = Literal["p2p", "hybrid"]
@@ -58,7 +64,7 @@ Positioning = Literal["uwb", "ideal"]
 P2pPolicy = Literal["rate", "thesis"]
 EVENT_KINDS = ("drift", "silent", "resume")
 _TOP_REQUIRED = ("name", "description", "seed", "duration_s", "anchors", "formation", "starts", "dut")
-_TOP_OPTIONAL = ("agents", "neighbours", "p2p", "channel", "clocks", "event", "variant")
+_TOP_OPTIONAL = ("agents", "neighbours", "p2p", "channel", "clocks", "event", "variant", "obstacle")
 MAX_SEED = 2**63 - 1
 T = TypeVar("T")
 
@@ -113,6 +119,8 @@ class Scenario:
     channel: ChannelParams
     clocks: ClockParams
     events: tuple[AgentEvent, ...]
+    obstacles: tuple[Obstacle, ...] = ()
+    """``[[obstacle]]``: boxes of a named material in the cage (:func:`_obstacles`)."""
 
     def agent_name(self, index: int) -> str:
         """Device name of formation agent ``index``."""
@@ -197,8 +205,9 @@ def _build(data: Mapping[str, Any], path: str, variant: str | None, names: tuple
     channel = ChannelParams.from_table(_table(data.get("channel", {}), path, "channel"), path)
     clocks = _clocks(_table(data.get("clocks", {}), path, "clocks"), path)
     events = _events(data.get("event", []), path, formation, dut.index, present, duration)
+    obstacles = _obstacles(data.get("obstacle", []), path)
     return Scenario(name, description, path, variant, names, seed, duration, anchors, formation, starts,
-                    present, dut, swarm, p2p, channel, clocks, events)
+                    present, dut, swarm, p2p, channel, clocks, events, obstacles)
 
 
 def _load_named(loader: Any, value: object, path: str, where: str) -> Any:
@@ -380,6 +389,29 @@ def _events(value: object, path: str, formation: Formation, dut_index: int, pres
             raise FixtureError(path, f"{where}.t_s", "events must be in time order")
         events.append(AgentEvent(t_s, agent, cast(EventKind, kind), velocity))
     return tuple(events)
+
+
+# -- obstacles (the calibrated channel, docs/uwb_realism.md §3) ----------------------------------
+
+def _obstacles(value: object, path: str) -> tuple[Obstacle, ...]:
+    if not isinstance(value, list):
+        raise FixtureError(path, "obstacle", "must be an array of [[obstacle]] tables")
+    obstacles: list[Obstacle] = []
+    for k, item in enumerate(value):
+        where = f"obstacle[{k}]"
+        table = _table(item, path, where)
+        check_keys(table, path, where, ("name", "min", "max", "material"), ("blocking",))
+        name = text(table["name"], path, f"{where}.name")
+        lo = _position(table["min"], path, f"{where}.min")
+        hi = _position(table["max"], path, f"{where}.max")
+        for axis, (a, b) in zip("xyz", zip(lo, hi, strict=True), strict=True):
+            if not a < b:
+                raise FixtureError(path, f"{where}.max",
+                                   f"must be above min on every axis ({axis}: {a} >= {b})")
+        material = _choice(table["material"], path, f"{where}.material", tuple(MATERIALS))
+        blocking = _boolean(table.get("blocking", False), path, f"{where}.blocking")
+        obstacles.append(Obstacle(name, lo, hi, material, blocking))
+    return tuple(obstacles)
 
 
 __all__ = ["DutSpec", "P2pSpec", "Scenario", "load_scenario"]

@@ -68,6 +68,7 @@ from emulator.codecs.tdoa3 import Tdoa3Packet
 from emulator.constants import ANTENNA_DELAY_TICKS, MASK40, SPEED_OF_LIGHT
 from emulator.device import DeviceId, agent_name
 from emulator.neighbours import Swarm
+from emulator.propagation import Device, power_db
 from emulator.scenario import Scenario
 from emulator.types import Vec3
 
@@ -135,7 +136,7 @@ class WorldStats:
     received: dict[str, int] = field(default_factory=dict)
     """Frames delivered, per listening device."""
     losses: dict[str, int] = field(default_factory=lambda: dict.fromkeys(LOSS_CAUSES, 0))
-    """Receptions lost at listeners, by cause: bernoulli, burst, collision, half_duplex."""
+    """Receptions lost at listeners, by cause: bernoulli, burst, busy, collision, half_duplex."""
     late_injections: int = 0
     """DUT frames injected for a time the world had already passed."""
 
@@ -149,7 +150,7 @@ class _Device:
     """One anchor or present agent as the event loop sees it: where it is, what it sends, and who
     listens to it (the attributes the hot paths read instead of looking the name up in dicts)."""
 
-    __slots__ = ("agent", "jitter", "listeners", "name", "position", "radio", "sent", "thesis")
+    __slots__ = ("agent", "jitter", "listeners", "name", "position", "radio", "rx_free_s", "sent", "thesis")
 
     def __init__(self, name: str, position: Vec3, radio: AnchorRadio | None, agent: int) -> None:
         self.name = name
@@ -169,22 +170,34 @@ class _Device:
         """Per frame kind, who processes this device's frames and their names (made on first use)."""
         self.sent = 0
         """Frames sent since :attr:`World.stats` last took the count."""
+        self.rx_free_s = -_INF
+        """When its receiver is armed again after the last frame it delivered (``rx_turnaround_s``)."""
 
 
 class _Listener:
     """A device that processes frames of one kind from one sender, with what it needs for that."""
 
-    __slots__ = ("agent", "clock", "device", "link", "name", "observed", "radio", "received", "stamped",
-                 "static_prop_s")
+    __slots__ = ("agent", "clock", "device", "link", "name", "observed", "pair", "radio", "received",
+                 "rx_dev", "stamped", "static_bias_ticks", "static_prop_s", "static_sigma_ticks", "tx_dev")
 
     def __init__(self, device: _Device, link: Link, clock: Dw1000Clock, static_prop_s: float,
-                 radio: AnchorRadio | None, agent: int, observed: bool) -> None:
+                 radio: AnchorRadio | None, agent: int, observed: bool, tx_dev: Device, rx_dev: Device,
+                 pair: tuple[str, str]) -> None:
         self.device = device
         self.name = device.name
         self.link = link
         self.clock = clock
         self.static_prop_s = static_prop_s
         """Propagation delay when both ends are fixed anchors, else -1 (taken from the positions)."""
+        self.tx_dev = tx_dev
+        self.rx_dev = rx_dev
+        """The drawn constants (antenna pattern, antenna delay) of the sender and of this receiver."""
+        self.pair = pair
+        """Both device names, sorted (the key of the pair's obstacle biases)."""
+        self.static_bias_ticks = 0.0
+        self.static_sigma_ticks = 0.0
+        """The geometric bias and white-noise sigma when both ends are fixed anchors (else computed
+        per frame, :meth:`World._stamp_terms`)."""
         self.radio = radio
         """The anchor radio that processes the frame (TDoA3 frames at anchors), if any."""
         self.agent = agent
@@ -198,12 +211,14 @@ class _Listener:
 class _OnAir:
     """A frame between its setup and its settle: what its listeners need from it at the settle."""
 
-    __slots__ = ("air", "arrivals", "frame", "listeners", "position", "remotes", "sender_id", "sender_index",
-                 "seq", "tx_time")
+    __slots__ = ("air", "arrivals", "frame", "listeners", "origin", "position", "remotes", "sender_id",
+                 "sender_index", "seq", "tx_time")
 
     def __init__(self, air: AirFrame, frame: bytes, listeners: list[_Listener],
-                 arrivals: list[float]) -> None:
+                 arrivals: list[float], origin: tuple[float, ...]) -> None:
         self.air = air
+        self.origin = origin
+        """The sender's true position at the setup (the geometry of the frame's links)."""
         self.frame = frame
         self.listeners = listeners
         self.arrivals = arrivals
@@ -245,20 +260,25 @@ class World:
 
     def __init__(self, scenario: Scenario, *, seed: int | None = None, channel: ChannelParams | None = None,
                  observe: Sequence[str] | None = None,
-                 dut_position: Callable[[float], Sequence[float]] | None = None) -> None:
+                 dut_position: Callable[[float], Sequence[float]] | None = None,
+                 dut_attitude: Callable[[float], Sequence[float]] | None = None) -> None:
         self.scenario = scenario
         self.seed = scenario.seed if seed is None else seed
         self.params = scenario.channel if channel is None else channel
-        self.channel = Channel(self.params, self.seed)
+        self.channel = Channel(self.params, self.seed, scenario.obstacles)
         self._stats = WorldStats()
         self.dut_name = scenario.dut.name
         start = scenario.dut.start
         self._dut_position = dut_position if dut_position is not None else (lambda _t: start)
         self._now = 0.0
         self._max_prop = MAX_RANGE_M / SPEED_OF_LIGHT
-        self._air = AirSpace(self._max_prop, self.params.collisions)
+        self._air = AirSpace(self._max_prop, self.params.collisions, self.params.capture_ratio_db)
         self._prop_s: Callable[[str, str], float] = self._prop
-        """The bound method, made once (the air space asks for it with every frame)."""
+        self._power_db: Callable[[str, str], float] = self._power
+        """The bound methods, made once (the air space asks for them with every frame)."""
+        self._dut_attitude = dut_attitude
+        self._turnaround = self.params.rx_turnaround_s
+        self._anchor_turnaround = self.params.anchor_rx_turnaround_s
         # The pending events of each kind, sorted by time and, at the same time, in the order they were
         # made (a new event goes after those at its time, _place): the times apart from the events, so
         # that finding the place compares floats only (a dozen events of each kind are pending at a time).
@@ -284,6 +304,7 @@ class World:
         for name in self._clocks:
             self._stats.received[name] = 0
         self._lost_bernoulli = self._lost_burst = self._lost_collision = self._lost_half_duplex = 0
+        self._lost_busy = 0
         """Receptions lost since :attr:`stats` last took the count, by cause (native ints in the hot loop)."""
         self._refresh_period = scenario.swarm.dt_s
         self._next_refresh = 0.0
@@ -301,7 +322,8 @@ class World:
             boot = -WARMUP_S + float(generator(self.seed, Purpose.ANCHOR_SCHEDULE, code, 0).uniform(0.0, 1.0))
             radio = AnchorRadio(spec.id, spec.position, clock, boot,
                                 generator(self.seed, Purpose.ANCHOR_SCHEDULE, code),
-                                generator(self.seed, Purpose.ANCHOR_LISTS, code))
+                                generator(self.seed, Purpose.ANCHOR_LISTS, code),
+                                reported=self._surveyed(name, spec.position))
             self._anchors[name] = radio
             self._clocks[name] = clock
             device = self._device[name] = _Device(name, spec.position, radio, -1)
@@ -353,7 +375,9 @@ class World:
         losses["burst"] += self._lost_burst
         losses["collision"] += self._lost_collision
         losses["half_duplex"] += self._lost_half_duplex
+        losses["busy"] += self._lost_busy
         self._lost_bernoulli = self._lost_burst = self._lost_collision = self._lost_half_duplex = 0
+        self._lost_busy = 0
         for device in self._device.values():
             sent[device.name] += device.sent
             device.sent = 0
@@ -505,9 +529,9 @@ class World:
         listeners, receivers = found
         arrivals = [tx_s + (spec.static_prop_s if spec.static_prop_s >= 0.0
                             else dist(here, spec.device.position) / c) for spec in listeners]
-        self._air.add(air, receivers, self._prop_s)
+        self._air.add(air, receivers, self._prop_s, self._power_db)
         sender.sent += 1
-        on_air = _OnAir(air, frame, listeners, arrivals)
+        on_air = _OnAir(air, frame, listeners, arrivals, here)
         on_air.sender_index = sender.agent
         settle_s = end_s + self._max_prop
         at = _place(self._settle_times, settle_s)
@@ -531,11 +555,45 @@ class World:
             observed = rx in self._observed
             link = self.channel.link(sender, rx)
             device = self._device[rx]
-            listeners.append(_Listener(device, link, self._clocks[rx], prop, radio, agent, observed))
+            pair = (sender, rx) if sender < rx else (rx, sender)
+            spec = _Listener(device, link, self._clocks[rx], prop, radio, agent, observed,
+                             self.channel.device(sender), self.channel.device(rx), pair)
+            if static:
+                spec.static_bias_ticks, spec.static_sigma_ticks = self.channel.geometry.terms(
+                    spec.tx_dev, spec.rx_dev, pair, self._device[sender].position, device.position, None,
+                    None)
+            listeners.append(spec)
         return listeners, tuple(spec.name for spec in listeners)
 
     def _prop(self, tx: str, rx: str) -> float:
         return _DIST(self._device[tx].position, self._device[rx].position) / SPEED_OF_LIGHT
+
+    # -- the calibrated channel's geometry (docs/uwb_realism.md; emulator.propagation) ---------------
+    def _power(self, tx: str, rx: str) -> float:
+        """Received power of tx's frame at rx, dB relative to 1 m (capture)."""
+        return power_db(self._device[tx].position, self._device[rx].position)
+
+    def _surveyed(self, name: str, position: Vec3) -> Vec3:
+        """The position anchor ``name`` broadcasts: the truth plus its survey error."""
+        dx, dy, dz = self.channel.survey_offset(name)
+        return (position[0] + dx, position[1] + dy, position[2] + dz)
+
+    def _attitude(self, name: str, t_s: float) -> tuple[float, ...] | None:
+        """A device's body-to-world quaternion (w, x, y, z) when its body reports one, else None (level)."""
+        if name != self.dut_name or self._dut_attitude is None:
+            return None
+        q = tuple(float(v) for v in self._dut_attitude(t_s))
+        if len(q) != 4:
+            raise ValueError(f"dut_attitude: must return (w, x, y, z), got {q!r}")
+        return q
+
+    def _stamp_terms(self, spec: _Listener, sender: str, origin: tuple[float, ...],
+                     t_s: float) -> tuple[float, float]:
+        """(bias, white-noise sigma) in ticks of ``spec``'s RX stamp of a frame sent from ``origin``."""
+        if spec.static_prop_s >= 0.0:
+            return spec.static_bias_ticks, spec.static_sigma_ticks
+        return self.channel.geometry.terms(spec.tx_dev, spec.rx_dev, spec.pair, origin, spec.device.position,
+                                           self._attitude(sender, t_s), self._attitude(spec.name, t_s))
 
     def _settle(self, on_air: _OnAir, t_s: float) -> None:
         """The frame has left the air everywhere: draw each listener's link loss and RX stamp, deliver."""
@@ -550,19 +608,27 @@ class World:
         # The sender's agent index when the emulated agents may hear its position, else -1.
         heard_from = on_air.sender_index if position is not None else -1
         returned_until = self._returned_until
+        turnaround, anchor_turnaround, shr = self._turnaround, self._anchor_turnaround, self._shr
         for i, spec in enumerate(on_air.listeners):
             link = spec.link
             cause = link.loss()  # every listener's link moves on by one frame, lost or not
+            t_arr = arrivals[i]
+            device = spec.device
+            if t_arr - shr < device.rx_free_s:
+                cause = "busy"
             if lost:
                 cause = lost.get(spec.name, cause)
             if cause is not None:
                 self._count_loss(cause)
                 continue
             spec.received += 1
-            t_arr = arrivals[i]
+            rearm = turnaround if device.radio is None else anchor_turnaround
+            if rearm > 0.0:
+                device.rx_free_s = t_arr + tail + rearm
             stamp = -1
             if spec.stamped:
-                stamp = round_half_even(spec.clock.ticks(t_arr) + k + link.error_ticks()) & mask
+                bias, sigma = self._stamp_terms(spec, air.sender, on_air.origin, t_arr)
+                stamp = round_half_even(spec.clock.ticks(t_arr) + k + bias + link.error_ticks(sigma)) & mask
             radio = spec.radio
             if radio is not None:
                 radio.receive(t_arr + tail, stamp, sender_id, seq, tx_time, remotes)
@@ -581,6 +647,8 @@ class World:
             self._lost_half_duplex += 1
         elif cause == "bernoulli":
             self._lost_bernoulli += 1
+        elif cause == "busy":
+            self._lost_busy += 1
         else:
             assert cause == "burst", cause
             self._lost_burst += 1

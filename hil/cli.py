@@ -1,10 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The ``hil`` command: run, record, profile, replay, report, budgets, recover, list, linkbudget."""
+"""The ``hil`` command: run, record, profile, replay, report, budgets, recover, list, linkbudget,
+channel-report."""
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import importlib.metadata
 import importlib.resources
 import math
@@ -20,6 +22,7 @@ from emulator.scenario import load_scenario
 from hil.budgets.evaluate import budgets_for
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, applicable, load_budget_dir
 from hil.budgets.table import format_table
+from hil.channel_report import format_report, report
 from hil.dut.base import DutError, LiveKind
 from hil.dut.registry import KINDS, NONE, SITL, resolve
 from hil.dut.replay import ReplayDut
@@ -326,6 +329,19 @@ def _cmd_linkbudget(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_channel_report(args: argparse.Namespace) -> int:
+    """The channel's statistics beside the published LPS figures (hil.channel_report); 1 if any is outside."""
+    worst = 0
+    for variant in _variants(args.scenario, args.variant):
+        scenario = load_scenario(args.scenario, variant)
+        if args.seed is not None:
+            scenario = dataclasses.replace(scenario, seed=args.seed)
+        rows = report(scenario, args.seconds, anchors_only=args.anchors_only)
+        print(format_report(scenario, rows, args.seconds, args.anchors_only))
+        worst = max(worst, 0 if all(r.ok for r in rows) else 1)
+    return worst
+
+
 PIN_FILE = "crazyflie_firmware.commit"
 """The pinned crazyflie-firmware commit, beside this module (firmware/crazyflie_firmware.mk reads it too)."""
 
@@ -429,6 +445,16 @@ def build_parser() -> argparse.ArgumentParser:
     budget.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
     budget.add_argument("--variant", help="only this variant")
     budget.set_defaults(func=_cmd_linkbudget)
+
+    chan = sub.add_parser("channel-report", help="a scenario's channel (emulator only) beside the published "
+                                                 "LPS statistics (docs/uwb_realism.md §2-5)")
+    chan.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
+    chan.add_argument("--variant", help="only this variant")
+    chan.add_argument("--seed", type=int, help="override the scenario's seed")
+    chan.add_argument("--seconds", type=float, default=10.0, help="virtual seconds of each of the two runs")
+    chan.add_argument("--anchors-only", action="store_true",
+                      help="the neighbours' radios off: the published figures' tag among 8 anchors")
+    chan.set_defaults(func=_cmd_channel_report)
 
     listing = sub.add_parser("list", help="the scenarios (descriptions, variants, budgets) and the DUT kinds")
     listing.add_argument("--budget-dir", default=str(DEFAULT_BUDGET_DIR), help="budget TOML directory")

@@ -15,15 +15,15 @@ DEFAULT = ChannelParams()
 
 def _errors(params: ChannelParams, n: int, tx: str = "A1", rx: str = "0x26", seed: int = 1) -> np.ndarray:
     link = Channel(params, seed).link(tx, rx)
-    return np.array([link.error_ticks() for _ in range(n)])
+    return np.array([link.error_ticks(params.rx_noise_ticks) for _ in range(n)])
 
 
-def test_default_noise_gives_a_few_cm_of_los_ranging_error() -> None:
+def test_default_noise_gives_a_few_cm_per_stamp() -> None:
+    # White (5 ticks at 3 m) and correlated (4 ticks) noise: about 3 cm per RX stamp. The TDoA noise
+    # the tag's engine makes of it (4-6 cm, docs/uwb_realism.md §2) is tests/hil/test_channel_report.py's.
     errors = _errors(DEFAULT, 20000)
-    # A TDoA difference combines two RX stamps: its range error is sqrt(2) x one stamp's.
     per_stamp_m = np.median(np.abs(errors)) / 0.6745 * METERS_PER_TICK
-    tdoa_m = np.sqrt(2) * per_stamp_m
-    assert 0.005 < tdoa_m < 0.05
+    assert 0.02 < per_stamp_m < 0.04
 
 
 def test_default_noise_keeps_consecutive_clock_ratios_inside_the_tag_gate() -> None:
@@ -39,15 +39,15 @@ def test_default_noise_keeps_consecutive_clock_ratios_inside_the_tag_gate() -> N
 
 def test_noise_free_channel_has_no_error_and_no_loss() -> None:
     link = Channel(NOISE_FREE, 3).link("A0", "A1")
-    assert all(link.error_ticks() == 0.0 for _ in range(1000))
+    assert all(link.error_ticks(0.0) == 0.0 for _ in range(1000))
     assert all(link.loss() is None for _ in range(1000))
 
 
 def test_nlos_bias_is_per_directed_link() -> None:
     params = dataclasses.replace(NOISE_FREE, nlos=(NlosLink("A2", "0x26", 0.47),))
     channel = Channel(params, 0)
-    assert channel.link("A2", "0x26").error_ticks() == pytest.approx(0.47 / METERS_PER_TICK)
-    assert channel.link("0x26", "A2").error_ticks() == 0.0
+    assert channel.link("A2", "0x26").error_ticks(0.0) == pytest.approx(0.47 / METERS_PER_TICK)
+    assert channel.link("0x26", "A2").error_ticks(0.0) == 0.0
 
 
 def test_bernoulli_loss_rate() -> None:
@@ -78,8 +78,8 @@ def test_outliers_are_heavy_tailed_and_rare() -> None:
 
 
 def test_streams_are_seeded_and_independent() -> None:
-    a = [Channel(DEFAULT, 7).link("A0", "A1").error_ticks() for _ in range(3)]
-    assert a == [Channel(DEFAULT, 7).link("A0", "A1").error_ticks() for _ in range(3)]
+    a = [Channel(DEFAULT, 7).link("A0", "A1").error_ticks(5.0) for _ in range(3)]
+    assert a == [Channel(DEFAULT, 7).link("A0", "A1").error_ticks(5.0) for _ in range(3)]
     assert _errors(DEFAULT, 50, seed=7).tolist() != _errors(DEFAULT, 50, seed=8).tolist()
     assert _errors(DEFAULT, 50, "A0", "A1").tolist() != _errors(DEFAULT, 50, "A0", "A2").tolist()
     # Switching the outliers off leaves the Bernoulli draws exactly as they were.

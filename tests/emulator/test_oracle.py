@@ -177,7 +177,7 @@ def test_noise_free_distance_differences_are_geometric(noise_free: tuple[Scenari
 
 @pytest.mark.parametrize("variant", ["p1", "p2", "p3", "p4"])
 def test_default_channel_keeps_clock_correction_reliable(variant: str) -> None:
-    """At least 90 % of the DUT's TDoA3 packets give a reliable clock-correction sample.
+    """At least 70 % of the DUT's TDoA3 packets give a reliable clock-correction sample.
 
     The default channel has RX noise, outliers, loss and collisions. Alongside, the engine of the
     facts is compared with the upstream stale-remote rejection (PR #1705): every gross error
@@ -185,8 +185,11 @@ def test_default_channel_keeps_clock_correction_reliable(variant: str) -> None:
     """
     stream = record(World(load_scenario(SCENARIO, variant)), 6.0)
     fed = feed(stream, TdoaEngine())
-    assert fed.tdoa3 > 1500
-    assert fed.reliable / fed.tdoa3 >= 0.90
+    # The calibrated channel (docs/uwb_realism.md §2): the tag re-arms its receiver 1.2 ms after each
+    # frame and shares the air with 300 P2P frames/s, so it gets about 160 of the 390 anchor frames/s
+    # (1500 in 6 s before the calibration); its losses leave more gaps between an anchor's packets.
+    assert fed.tdoa3 > 800
+    assert fed.reliable / fed.tdoa3 >= 0.70
     gross = [s for s in fed.samples if abs(s.error_ticks) * METERS_PER_TICK > 10.0]
     assert all(s.tag_gap_ticks >= STALE_GAP for s in gross)
     upstream = TdoaEngine(reject_stale_remote=True)
