@@ -20,7 +20,8 @@
 # TypeError at construction instead of the encoder's ValueError); pack.py takes its values as
 # ``object`` and checks them itself, so it raises the same ValueError compiled or not.
 EMULATOR_NATIVE_MODULES := emulator/world.py emulator/channel.py emulator/anchor_radio.py emulator/clock.py \
-                           emulator/neighbours.py emulator/clock_correction.py emulator/codecs/pack.py
+                           emulator/neighbours.py emulator/clock_correction.py emulator/propagation.py \
+                           emulator/codecs/pack.py
 EMULATOR_NATIVE_FILES   := $(EMULATOR_NATIVE_MODULES:.py=.cpython-*.so) emulator/native__mypyc.*.so
 EMULATOR_NATIVE_STAMP   := $(BUILD)/mypyc/.stamp
 EMULATOR_NATIVE         ?= $(EMULATOR_NATIVE_STAMP)

@@ -35,7 +35,8 @@ def _write(tmp_path: Path, text: str, name: str = "b.toml") -> Path:
 def test_every_shipped_budget_loads_with_a_known_metric_rationale_and_source() -> None:
     budgets = load_budget_dir()
     assert {p.name for p in DEFAULT_BUDGET_DIR.glob("*.toml")} == {
-        "common.toml", "afc_converge.toml", "ral_drift.toml", "lps_static.toml", "rates_p2p_vs_hybrid.toml"}
+        "common.toml", "afc_converge.toml", "ral_drift.toml", "lps_static.toml", "rates_p2p_vs_hybrid.toml",
+        "nlos_obstacle.toml"}
     assert len(budgets) >= 10
     for budget in budgets:
         assert budget.metric in METRICS
