@@ -27,6 +27,9 @@ from emulator.constants import DW_TICK_HZ, MASK32, MASK40
 _KNOT_BLOCK: Final = 256
 """Random-walk knots drawn per refill; fixed so the walk does not depend on the query pattern."""
 _NEWTON_STEPS: Final = 2
+MAX_PPM: Final = 20.0
+"""Largest drift a clock may be drawn with: DW1000 crystals are specified at +-10-20 ppm
+(docs/uwb_realism.md §4)."""
 
 
 @dataclass(frozen=True)
@@ -39,6 +42,12 @@ class ClockParams:
     """Random-walk intensity of the drift, ppm per sqrt(second); 0 keeps the drift constant."""
     walk_step_s: float = 1.0
     """Spacing of the random-walk knots, seconds."""
+    warmup_ppm: float = 0.0
+    """Warm-up after power-on (docs/uwb_realism.md §4): each drone's clock starts up to this many ppm
+    (uniform in +-warmup_ppm, its own draw) off its settled drift and relaxes exponentially with
+    ``warmup_tau_s``. 0 = no warm-up. The anchors are always on: they are warm."""
+    warmup_tau_s: float = 60.0
+    """Time constant of the warm-up, seconds."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.max_drift_ppm) and self.max_drift_ppm >= 0.0):
@@ -49,6 +58,13 @@ class ClockParams:
             )
         if not (math.isfinite(self.walk_step_s) and self.walk_step_s > 0.0):
             raise ValueError(f"walk_step_s: must be a finite number > 0, got {self.walk_step_s}")
+        if not (math.isfinite(self.max_drift_ppm) and self.max_drift_ppm <= MAX_PPM):
+            raise ValueError(f"max_drift_ppm: must be at most {MAX_PPM:g} ppm (DW1000 crystals, "
+                             f"docs/uwb_realism.md §4), got {self.max_drift_ppm}")
+        if not (math.isfinite(self.warmup_ppm) and 0.0 <= self.warmup_ppm <= MAX_PPM):
+            raise ValueError(f"warmup_ppm: must be within [0, {MAX_PPM:g}], got {self.warmup_ppm}")
+        if not (math.isfinite(self.warmup_tau_s) and self.warmup_tau_s > 0.0):
+            raise ValueError(f"warmup_tau_s: must be a finite number > 0, got {self.warmup_tau_s}")
 
 
 @dataclass(frozen=True)
@@ -82,6 +98,8 @@ class Dw1000Clock:
         walk_step_s: float = 1.0,
         start_s: float = 0.0,
         rng: np.random.Generator | None = None,
+        warmup_ppm: float = 0.0,
+        warmup_tau_s: float = 60.0,
     ) -> None:
         if not (math.isfinite(offset_ticks) and 0.0 <= offset_ticks < float(MASK40 + 1)):
             raise ValueError(f"offset_ticks: must be in [0, 2^40), got {offset_ticks}")
@@ -112,12 +130,24 @@ class Dw1000Clock:
         self._seg_lo, self._seg_hi = (math.inf, -math.inf) if self._walking else (self.start_s, math.inf)
         self._seg_base = self.offset_ticks + self._rate * self.start_s
         self._seg_rate, self._seg_curv = self._rate, 0.0
+        # Warm-up: drift + w exp(-(t - start) / tau); in ticks F 1e-6 w tau (e0 - exp(-(t - start) / tau)),
+        # zero at t = 0 so that offset_ticks stays the counter at t = 0.
+        self.warmup_ppm = float(warmup_ppm)
+        self._warm_tau = float(warmup_tau_s)
+        self._warm_k = DW_TICK_HZ * 1e-6 * self.warmup_ppm * self._warm_tau
+        self._warm_e0 = math.exp(self.start_s / self._warm_tau)
 
     @classmethod
-    def draw(cls, rng: np.random.Generator, params: ClockParams, start_s: float = 0.0) -> Dw1000Clock:
-        """A clock with offset uniform in [0, 2^40) and drift uniform in +-max_drift_ppm."""
+    def draw(cls, rng: np.random.Generator, params: ClockParams, start_s: float = 0.0,
+             warm_up: bool = False) -> Dw1000Clock:
+        """A clock with offset uniform in [0, 2^40) and drift uniform in +-max_drift_ppm; with ``warm_up``
+        (a device powered on at ``start_s``) and ``params.warmup_ppm``, a warm-up uniform in +-warmup_ppm
+        (one more draw of ``rng``: without a warm-up the clock is drawn as before)."""
         offset = float(rng.integers(0, MASK40 + 1))
         drift = float(rng.uniform(-params.max_drift_ppm, params.max_drift_ppm))
+        warm = 0.0
+        if warm_up and params.warmup_ppm > 0.0:
+            warm = float(rng.uniform(-params.warmup_ppm, params.warmup_ppm))
         return cls(
             offset,
             drift,
@@ -126,6 +156,8 @@ class Dw1000Clock:
             walk_step_s=params.walk_step_s,
             start_s=start_s,
             rng=rng,
+            warmup_ppm=warm,
+            warmup_tau_s=params.warmup_tau_s,
         )
 
     # -- drift ---------------------------------------------------------------------------------
@@ -146,11 +178,12 @@ class Dw1000Clock:
 
     def drift_at(self, t_s: float) -> float:
         """The drift in ppm at true time ``t_s``."""
+        warm = self.warmup_ppm * math.exp((self.start_s - t_s) / self._warm_tau) if self._warm_k else 0.0
         if not self._walking:
-            return self.initial_drift_ppm
+            return self.initial_drift_ppm + warm
         k, frac = self._locate(t_s)
         a, b = self._knots[k], self._knots[k + 1]
-        return a + (b - a) * frac
+        return a + (b - a) * frac + warm
 
     def _locate(self, t_s: float) -> tuple[int, float]:
         if not (t_s >= self.start_s and math.isfinite(t_s)):
@@ -172,8 +205,12 @@ class Dw1000Clock:
         lo = self._seg_lo
         if lo <= t_s < self._seg_hi:
             tau = t_s - lo
-            return self._seg_base + (self._seg_rate + self._seg_curv * tau) * tau
-        return self._enter_segment(t_s)
+            ticks = self._seg_base + (self._seg_rate + self._seg_curv * tau) * tau
+        else:
+            ticks = self._enter_segment(t_s)
+        if self._warm_k:
+            ticks += self._warm_k * (self._warm_e0 - math.exp((self.start_s - t_s) / self._warm_tau))
+        return ticks
 
     def _enter_segment(self, t_s: float) -> float:
         """Cache the random-walk segment holding ``t_s`` (ticks are quadratic in it) and evaluate."""
@@ -185,7 +222,8 @@ class Dw1000Clock:
         self._seg_base = self.offset_ticks + DW_TICK_HZ * (lo + 1e-6 * integral)
         self._seg_rate = DW_TICK_HZ * (1.0 + 1e-6 * a)
         self._seg_curv = DW_TICK_HZ * 1e-6 * (b - a) / (2.0 * self._step_s)
-        return self.ticks(t_s)
+        tau = t_s - lo
+        return self._seg_base + (self._seg_rate + self._seg_curv * tau) * tau
 
     def stamp40(self, t_s: float) -> int:
         """The 40-bit hardware stamp at ``t_s``: rounded to integer ticks, AND MASK40."""
@@ -197,6 +235,17 @@ class Dw1000Clock:
 
     def time_of(self, ticks: float) -> float:
         """True time at which the unwrapped counter reads ``ticks`` (inverse of :meth:`ticks`)."""
+        if not self._warm_k:
+            return self._time_of(ticks)
+        # The warm-up term changes by at most warmup_ppm over a step: a fixed point converges at once.
+        t = self._time_of(ticks)
+        for _ in range(3):
+            warm = self._warm_k * (self._warm_e0 - math.exp((self.start_s - t) / self._warm_tau))
+            t = self._time_of(ticks - warm)
+        return t
+
+    def _time_of(self, ticks: float) -> float:
+        """The inverse without the warm-up term."""
         rate = self._seg_rate
         t = (ticks - self._seg_base) / rate + self._seg_lo
         if self._walking:

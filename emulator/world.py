@@ -342,7 +342,7 @@ class World:
         for name, index in self._agent_index.items():
             code = DeviceId("agent", self._radio_ids[index]).code
             self._clocks[name] = Dw1000Clock.draw(generator(self.seed, Purpose.CLOCK, code), sc.clocks,
-                                                  start_s=-WARMUP_S)
+                                                  start_s=-WARMUP_S, warm_up=True)
             self._agents.append(_Device(name, sc.starts[index], None, index))
             self._device[name] = self._agents[-1]
             self._stats.frames_sent[name] = 0

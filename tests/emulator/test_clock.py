@@ -1,6 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """DW1000 clocks: tick rate and drift, 40/32-bit wrap-around, inverse, bounded reproducible walk."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -105,3 +107,22 @@ def test_clock_params_reject_bad_values() -> None:
         ClockParams(walk_step_s=0.0)
     with pytest.raises(ValueError, match="max_drift_ppm"):
         ClockParams(max_drift_ppm=float("nan"))
+
+
+def test_warm_up_relaxes_to_the_settled_drift_and_stays_invertible() -> None:
+    params = ClockParams(max_drift_ppm=20.0, warmup_ppm=3.0, warmup_tau_s=30.0)
+    warm = Dw1000Clock.draw(np.random.default_rng(4), params, start_s=-3.0, warm_up=True)
+    cold = Dw1000Clock.draw(np.random.default_rng(4), params, start_s=-3.0)
+    assert abs(warm.warmup_ppm) > 0.0 and cold.warmup_ppm == 0.0
+    assert cold.drift_at(0.0) == cold.initial_drift_ppm
+    settled = warm.initial_drift_ppm
+    assert warm.drift_at(-3.0) == pytest.approx(settled + warm.warmup_ppm)
+    assert warm.drift_at(27.0) == pytest.approx(settled + warm.warmup_ppm / math.e)
+    assert abs(warm.drift_at(400.0) - settled) < 1e-5
+    assert warm.ticks(0.0) == pytest.approx(warm.offset_ticks)
+    for t in (0.0, 1.5, 40.0, 200.0):
+        assert warm.time_of(warm.ticks(t)) == pytest.approx(t, abs=1e-12)
+    with pytest.raises(ValueError, match="max_drift_ppm: must be at most 20"):
+        ClockParams(max_drift_ppm=25.0)
+    with pytest.raises(ValueError, match="warmup_ppm"):
+        ClockParams(warmup_ppm=-1.0)

@@ -62,7 +62,7 @@ def test_golden_recording_regenerates_the_injected_frames() -> None:
         plant.commit(t_end)
         world.agent_positions()
     inside = [r for r in recorded if r[0] <= round(steps * window * 1e9)]
-    assert len(inside) > 1000
+    assert len(inside) > 500  # about 650 with the calibrated channel's receiver turnaround (1000+ before)
     assert len(regenerated) == len(inside)
     pairs = zip(regenerated, inside, strict=True)
     first = next((i for i, (a, b) in enumerate(pairs) if a != b), None)
