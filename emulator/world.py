@@ -13,6 +13,17 @@ A discrete-event simulation in true (virtual) seconds. Two kinds of event, taken
   that kept the frame gets its RX stamp (clock at the arrival + K + the link's timing error) and
   the frame (anchors: ``AnchorRadio.receive``; agents: ``Swarm.hear``; observed receivers: a
   :class:`Reception`). A link's draws come in the order of its frames whichever event takes them.
+  A frame whose preamble reaches an agent while it is still re-arming after the frame it delivered
+  before (``rx_turnaround_s``; anchors ``anchor_rx_turnaround_s``) is lost there as ``busy``.
+
+The calibrated channel (docs/uwb_realism.md §7): an RX stamp's error is the link's random part
+(``Link.error_ticks``: white noise of a sigma from the distance and the obstacles crossed, AR(1),
+outliers) plus its geometric bias (:mod:`emulator.propagation`: both ends' antenna patterns towards
+each other, both antenna-delay errors, the obstacles crossed), taken from the positions at the
+frame's setup and, for the DUT, the attitude ``dut_attitude`` reports (level without it). The
+anchors broadcast their positions with the survey error (``AnchorRadio.reported``); everything else,
+the truth included, uses the true ones. Collisions spare the frame that is ``capture_ratio_db``
+stronger at a receiver.
 
 Anchors start ``WARMUP_S`` before t = 0 (they are always on), so that at t = 0 they already report
 remotes with distances; the drones start at t = 0.
