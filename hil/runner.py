@@ -256,7 +256,8 @@ class _Loop:
         sc = scenario
         self.plant: Body = Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d,
                                  sc.swarm.engage_s)
-        self.world = World(sc, seed=options.seed, dut_position=self.plant.position)
+        self.world = World(sc, seed=options.seed, dut_position=self.plant.position,
+                           dut_attitude=lambda t: self.plant.body(t).attitude)  # the antenna pattern's pose
         self.lockstep = "lockstep" in dut.info.features
         self.scheduler = (LockstepScheduler(dut.link, dut.alive) if self.lockstep
                           else RealtimeScheduler(dut.link, dut.alive))
