@@ -64,9 +64,12 @@ def test_the_bench_speaks_version_3_on_every_link_but_udp() -> None:
     assert {lc.link_version(link) for link in (lc.RADIO, lc.USB, lc.SERIAL)} == {3}
 
 
-@pytest.mark.parametrize(("anchors", "low", "high"), [("cage4", 1.0, 1.3), ("cage8", 2.0, 2.6)])
+@pytest.mark.parametrize(("anchors", "low", "high"), [("cage4", 1.2, 1.6), ("cage8", 2.4, 2.9)])
 def test_version_3_cost_is_measured_on_the_scenarios_frames(anchors: str, low: float, high: float) -> None:
-    """LINK_FRAMES.md §3.2: about 1.2 packets per TDoA3 frame with 4 anchors (v2: 2), 2.4 with 8 (v2: 3)."""
+    """LINK_FRAMES.md §3.2: about 1.2 packets per TDoA3 frame with 4 anchors (v2: 2), 2.4 with 8 (v2: 3)
+    on the channel of docs/uwb_realism.md §1. The calibrated channel (§7) delivers fewer of each
+    anchor's packets to the DUT (same frame lengths, 96 bytes with 8 anchors), so the delta against
+    the anchor's previous frame spans more change and is longer: 1.47 and 2.74."""
     sc = dataclasses.replace(load_scenario("lps_static", "p1"), anchors=load_anchor_layout(anchors))
     cost = lc.measured_anchor_packets(sc)
     assert low <= cost.packets <= high

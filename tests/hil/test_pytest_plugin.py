@@ -66,8 +66,8 @@ def test_an_unknown_scenario_is_a_usage_error_listing_the_scenarios(pytester: py
     result = _session(pytester, NEEDS, "--scenario", "nosuch")
     assert result.ret == pytest.ExitCode.USAGE_ERROR
     result.stderr.fnmatch_lines(["*--scenario nosuch: no budget judges a scenario of that name; the scenarios"
-                                 " (make hil TEST=<name>) are: afc_converge lps_static ral_drift "
-                                 "rates_p2p_vs_hybrid"])
+                                 " (make hil TEST=<name>) are: afc_converge lps_static nlos_obstacle "
+                                 "ral_drift rates_p2p_vs_hybrid"])
 
 
 def test_the_scenario_tests_run_each_judged_variant_with_a_readable_id(pytester: pytest.Pytester) -> None:
