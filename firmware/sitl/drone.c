@@ -7,7 +7,6 @@
 
 #define MASK40 0xFFFFFFFFFFull
 #define TICKS_PER_10US 638976u    /* 63.8976 GHz = 638976 ticks per 10 us */
-#define EKF_INITIAL_STD 10.0f     /* std 10 m: the EKF's largest variance (100 m^2) */
 #define PHR_US 25u                /* 21-bit PHY header at 850 kbit/s */
 #define RS_BLOCK_BITS 330u        /* Reed-Solomon: 48 parity bits per 330 data bits */
 #define RS_PARITY_BITS 48u
@@ -38,18 +37,32 @@ static uint64_t dw_ticks_at(const sitl_drone_t *d, uint64_t t_us)
   return (base_ticks + (delta_us * TICKS_PER_10US + 5u) / 10u) & MASK40;
 }
 
+/* The externalised state as stateEstimate and stabilizer.roll/pitch/yaw. */
+static void take_estimate(sitl_drone_t *d)
+{
+  const state_t *st = &d->kalman.state;
+  d->est_pos[0] = st->position.x;
+  d->est_pos[1] = st->position.y;
+  d->est_pos[2] = st->position.z;
+  d->est_vel[0] = st->velocity.x;
+  d->est_vel[1] = st->velocity.y;
+  d->est_vel[2] = st->velocity.z;
+  d->attitude[0] = st->attitude.roll;
+  d->attitude[1] = st->attitude.pitch;
+  d->attitude[2] = st->attitude.yaw;
+}
+
 void sitl_drone_reset_estimator(sitl_drone_t *d, uint64_t now_us)
 {
-  uwb_ekf_init(&d->ekf, d->ekf_params.initial, EKF_INITIAL_STD);
-  d->ekf_t_us = now_us;
-  uwb_ekf_get(&d->ekf, d->est_pos, d->est_vel);
+  (void)now_us;
+  d->kalman.reset_requested = true;
   d->ekf_params.reset = 0;
 }
 
 void sitl_drone_set_match_algo(sitl_drone_t *d, uint8_t algo)
 {
   d->match_algo = algo;
-  d->engine.algo = (uwb_match_algo_t)algo;
+  d->tag.engine.matchingAlgorithm = (tdoaEngineMatchingAlgorithm_t)algo;
 }
 
 void sitl_drone_init(sitl_drone_t *d, uint8_t radio_id, uint32_t seed, sitl_tx_fn on_tx,
@@ -58,10 +71,12 @@ void sitl_drone_init(sitl_drone_t *d, uint8_t radio_id, uint32_t seed, sitl_tx_f
   memset(d, 0, sizeof(*d));
   d->radio_id = radio_id;
   fc_init(&d->core, radio_id);
-  uwb_tdoa_engine_init(&d->engine, UWB_MATCH_RANDOM);
-  d->match_algo = UWB_MATCH_RANDOM;
-  d->ekf_params.velocity_tau_s = 0.2f;
-  sitl_drone_reset_estimator(d, 0);
+  uwb_tag_init(&d->tag, 0, TdoaEngineMatchingAlgorithmRandom);
+  d->match_algo = TdoaEngineMatchingAlgorithmRandom;
+  kt_init(&d->kalman, 0, true);
+  sitl_imu_init(&d->imu, seed);
+  take_estimate(d);
+  d->next_tick_us = SITL_TICK_US;
   d->prng = seed != 0 ? seed : 1u;
   d->on_tx = on_tx;
   d->on_setpoint = on_setpoint;
@@ -74,40 +89,48 @@ static void publish_estimate(sitl_drone_t *d, uint64_t now_us)
   fc_set_own_estimate(&d->core, p, now_us);
 }
 
-static void ekf_predict_to(sitl_drone_t *d, uint64_t now_us)
+/* The velocity cf-sitl commands (world frame): the velocity setpoint, else none. */
+static void commanded_velocity(const sitl_drone_t *d, float v[3])
 {
   fc_setpoint_t sp;
-  if (d->ekf_params.velocity_input != 0 && fc_get_setpoint(&d->core, &sp) &&
-      sp.kind == FC_SETPOINT_VELOCITY) {
-    float v[3] = {sp.velocity.x, sp.velocity.y, sp.velocity.z};
-    uwb_ekf_set_velocity_input(&d->ekf, v, d->ekf_params.velocity_tau_s);
-  } else {
-    uwb_ekf_clear_velocity_input(&d->ekf);
-  }
-  if (now_us > d->ekf_t_us) {
-    uwb_ekf_predict(&d->ekf, (float)(now_us - d->ekf_t_us) * 1e-6f);
-    d->ekf_t_us = now_us;
+  v[0] = v[1] = v[2] = 0.0f;
+  if (fc_get_setpoint(&d->core, &sp) && sp.kind == FC_SETPOINT_VELOCITY) {
+    v[0] = sp.velocity.x;
+    v[1] = sp.velocity.y;
+    v[2] = sp.z_hold ? 0.0f : sp.velocity.z;
   }
 }
 
-typedef struct {
-  sitl_drone_t *d;
-  uint64_t now_us;
-} meas_ctx_t;
-
-static void on_measurement(void *ctx, const uwb_tdoa_meas_t *m)
+/* One stabilizer tick: the IMU sample, then a round of the Kalman task. */
+static void estimator_tick(sitl_drone_t *d, uint64_t now_us)
 {
-  meas_ctx_t *mc = ctx;
-  sitl_drone_t *d = mc->d;
-  ekf_predict_to(d, mc->now_us);
-  if (!uwb_ekf_update_tdoa(&d->ekf, m, (uint32_t)(mc->now_us / 1000u))) {
-    d->n.ekf_rejected++;
-    return;
-  }
-  d->n.ekf_updates++;
+  float cmd[3];
+  commanded_velocity(d, cmd);
+  measurement_t gyro = {.type = MeasurementTypeGyroscope};
+  measurement_t acc = {.type = MeasurementTypeAcceleration};
+  sitl_imu_sample(&d->imu, cmd, (float)SITL_TICK_US * 1e-6f, &acc.data.acceleration.acc,
+                  &gyro.data.gyroscope.gyro);
+  (void)kt_enqueue(&d->kalman, &gyro);
+  (void)kt_enqueue(&d->kalman, &acc);
+  const kt_counters_t before = d->kalman.n;
+  kt_round(&d->kalman, (uint32_t)(now_us / 1000u));
+  d->n.ekf_updates += d->kalman.n.tdoa_applied - before.tdoa_applied;
+  d->n.ekf_rejected += d->kalman.n.tdoa_skipped - before.tdoa_skipped;
   if (d->core.params.pos_source == FC_POS_UWB) {
-    uwb_ekf_get(&d->ekf, d->est_pos, d->est_vel);
-    publish_estimate(d, mc->now_us);
+    take_estimate(d);
+    if (d->n.ekf_updates > 0) {
+      publish_estimate(d, now_us);
+    }
+  }
+}
+
+static void on_measurement(void *ctx, const tdoaMeasurement_t *m)
+{
+  sitl_drone_t *d = ctx;
+  measurement_t q = {.type = MeasurementTypeTDOA};
+  q.data.tdoa = *m;
+  if (!kt_enqueue(&d->kalman, &q)) {
+    d->n.ekf_rejected++;
   }
 }
 
@@ -117,7 +140,7 @@ static void handle_frame(sitl_drone_t *d, const uint8_t *frame, size_t len, uint
   d->n.uwb_rx++;
   uint8_t type = len > UWB_MAC_HEADER_LEN ? frame[UWB_MAC_HEADER_LEN] : 0;
   if (len > UWB_MAC_HEADER_LEN && type == UWB_PACKET_TYPE_P2P) {
-    uwb_tdoa_engine_count_rx(&d->engine);
+    uwb_tag_count_rx(&d->tag);
     (void)fc_handle_p2p(&d->core, frame, len, now_us);
     return;
   }
@@ -126,15 +149,14 @@ static void handle_frame(sitl_drone_t *d, const uint8_t *frame, size_t len, uint
     fc_count_tdoa3_rx(&d->core);
     if (uwb_tdoa3_decode(frame, len, &pkt) != UWB_TDOA3_OK) {
       d->n.tdoa_bad++;
-      uwb_tdoa_engine_count_rx(&d->engine);
+      uwb_tag_count_rx(&d->tag);
       return;
     }
-    meas_ctx_t mc = {d, now_us};
-    uwb_tdoa_engine_process(&d->engine, &pkt, rx_ticks, (uint32_t)(now_us / 1000u), on_measurement, &mc);
+    uwb_tag_process(&d->tag, &pkt, rx_ticks, (uint32_t)(now_us / 1000u), on_measurement, d);
     return;
   }
   d->n.other_rx++;
-  uwb_tdoa_engine_count_rx(&d->engine);
+  uwb_tag_count_rx(&d->tag);
 }
 
 static void try_tx(sitl_drone_t *d, uint64_t now_us)
@@ -187,6 +209,7 @@ static void radio_event(sitl_drone_t *d, const uint8_t *frame, size_t len, uint6
   }
   notify_setpoint(d);
   try_tx(d, now_us);
+  uwb_tag_on_event(&d->tag, (uint32_t)(now_us / 1000u));
 }
 
 void sitl_drone_receive(sitl_drone_t *d, const uint8_t *frame, size_t len, uint64_t rx_ticks,
@@ -206,9 +229,11 @@ void sitl_drone_pos_source_changed(sitl_drone_t *d, uint64_t now_us)
       memcpy(d->est_vel, d->ideal_vel, sizeof(d->est_vel));
       publish_estimate(d, now_us);
     }
-  } else if (d->n.ekf_updates > 0) {
-    uwb_ekf_get(&d->ekf, d->est_pos, d->est_vel);
-    publish_estimate(d, now_us);
+  } else {
+    take_estimate(d);
+    if (d->n.ekf_updates > 0) {
+      publish_estimate(d, now_us);
+    }
   }
 }
 
@@ -224,7 +249,7 @@ void sitl_drone_ideal(sitl_drone_t *d, const float pos[3], const float vel[3], u
   }
 }
 
-uint64_t sitl_drone_next_event(const sitl_drone_t *d)
+static uint64_t next_radio_event(const sitl_drone_t *d)
 {
   uint64_t t = d->last_event_us + SITL_UWB_TIMEOUT_US;
   if (d->tx_busy && d->tx_done_us < t) {
@@ -239,10 +264,22 @@ uint64_t sitl_drone_next_event(const sitl_drone_t *d)
   return t;
 }
 
+uint64_t sitl_drone_next_event(const sitl_drone_t *d)
+{
+  const uint64_t radio = next_radio_event(d);
+  return d->next_tick_us < radio ? d->next_tick_us : radio;
+}
+
 void sitl_drone_run_event(sitl_drone_t *d, uint64_t now_us)
 {
-  if (d->tx_busy && now_us >= d->tx_done_us) {
-    d->tx_busy = false;
+  if (now_us >= d->next_tick_us) {
+    estimator_tick(d, now_us);
+    d->next_tick_us = (now_us / SITL_TICK_US + 1u) * SITL_TICK_US;
   }
-  radio_event(d, NULL, 0, 0, now_us);
+  if (now_us >= next_radio_event(d)) {
+    if (d->tx_busy && now_us >= d->tx_done_us) {
+      d->tx_busy = false;
+    }
+    radio_event(d, NULL, 0, 0, now_us);
+  }
 }

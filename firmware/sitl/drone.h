@@ -7,7 +7,8 @@
  *   1. fc_on_uwb_event (hybrid mode runs the formation law here, thesis Algorithm 2);
  *   2. a received frame is classified by MAC payload byte 0:
  *        0xF1 -> fc_handle_p2p (p2p mode runs the law after a stored frame, Algorithm 3);
- *        0x30 -> TDoA3 decode -> TDoA engine -> EKF predict to t + TDoA update;
+ *        0x30 -> TDoA3 decode -> Bitcraze's TDoA engine (uwb/tdoa3_tag.h) -> the measurement
+ *                joins the estimator's queue;
  *        other frames are counted and dropped; every frame counts in tdoaEngine.stRx;
  *   3. a new setpoint is reported (on_setpoint);
  *   4. the DUT's own P2P TX when due, if the radio is not still sending the previous frame.
@@ -17,10 +18,19 @@
  *      shortened so that an event happens at the next TX time.
  *   The TX is scheduled 500 us after the event (DW1000 delayed TX, as the fork); the packet-sent
  *   event follows when the frame is on the air (PHR + data at 6.8 Mbit/s, see drone.c).
- *   With no event for 500 ms a timeout event happens (the tag's 500 ms event timeout).
+ *   With no event for 500 ms a timeout event happens (the tag's 500 ms event timeout); the
+ *   radio event ends with the tag's statistics step (tdoaStatsUpdate).
  *
- * The estimate (stateEstimate) is the EKF's (fc.posSource = uwb) or the latest ideal sample
- * from the bench (fc.posSource = ideal); it is handed to the core after every EKF update or
+ * Besides the radio events, every millisecond of DUT time (the stabilizer's 1 kHz loop) is an
+ * estimator tick: an IMU sample (bitcraze/imu.h, commanded by the current velocity setpoint)
+ * joins the queue, then one round of Bitcraze's Kalman task runs (bitcraze/kalman_task.h:
+ * prediction at 100 Hz, process noise, every queued TDoA update, finalize, externalize). A radio
+ * event and a tick at the same time: the tick first. The body counts as flying from the start
+ * (the bench's plant hovers from t = 0).
+ *
+ * The estimate (stateEstimate, stabilizer.roll/pitch/yaw) is the Kalman task's externalised state
+ * (fc.posSource = uwb) or the latest ideal sample from the bench (fc.posSource = ideal); it is
+ * handed to the core after every tick once the estimator has applied a TDoA update, or at every
  * ideal sample. The SITL has no clock model of its own: its DW1000 TX stamps are extrapolated
  * at the nominal 63.8976 GHz from the latest injected RX stamp.
  *
@@ -33,22 +43,22 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "ekf.h"
 #include "fc_core.h"
-#include "tdoa_engine.h"
+#include "imu.h"
+#include "kalman_task.h"
+#include "tdoa3_tag.h"
 
 #define SITL_UWB_TIMEOUT_US 500000u
 #define SITL_TX_DELAY_US 500u
+#define SITL_TICK_US 1000u      /* the stabilizer loop, RATE_MAIN_LOOP = 1 kHz */
 
 /* The DUT's own transmissions and setpoints go out through these (to the bench link). */
 typedef void (*sitl_tx_fn)(void *ctx, const uint8_t *frame, size_t len, uint64_t tx_ticks, uint64_t tx_us);
 typedef void (*sitl_setpoint_fn)(void *ctx, const fc_setpoint_t *sp);
 
 typedef struct {
-  float initial[3];       /* kalman.initialX/Y/Z */
-  uint8_t reset;          /* kalman.resetEstimation: write 1 to restart the EKF there */
-  uint8_t velocity_input; /* sitl.ekfVelIn: 1 = predict with the commanded velocity */
-  float velocity_tau_s;   /* sitl.ekfVelTau */
+  uint8_t reset;          /* kalman.resetEstimation: write 1 to restart the estimator at
+                             kalman.initialX/Y/Z (kalman.params.initial*) at the next tick */
 } sitl_ekf_params_t;
 
 typedef struct {
@@ -56,7 +66,8 @@ typedef struct {
   uint32_t tdoa_bad;      /* 0x30 frames the decoder refused */
   uint32_t other_rx;      /* frames neither TDoA3 nor P2P */
   uint32_t ekf_updates;   /* TDoA updates applied */
-  uint32_t ekf_rejected;  /* TDoA updates refused (outlier filter or degenerate) */
+  uint32_t ekf_rejected;  /* TDoA updates skipped (outlier filter, estimate on an anchor) or
+                             dropped on a full estimator queue */
   uint32_t events;        /* UWB radio events */
   uint32_t tx_count;      /* frames transmitted */
 } sitl_drone_counters_t;
@@ -64,13 +75,14 @@ typedef struct {
 typedef struct {
   uint8_t radio_id;
   fc_core_t core;
-  uwb_tdoa_engine_t engine;
+  uwb_tag_t tag;          /* Bitcraze's TDoA engine behind the tag's receive path */
   uint8_t match_algo;     /* tdoaEngine.matchAlgo */
-  uwb_ekf_t ekf;
+  kt_t kalman;            /* Bitcraze's Kalman estimator task */
+  sitl_imu_t imu;
   sitl_ekf_params_t ekf_params;
-  uint64_t ekf_t_us;      /* time of the EKF state */
+  uint64_t next_tick_us;  /* the next estimator tick */
   float est_pos[3], est_vel[3];    /* stateEstimate */
-  float attitude[3];      /* stabilizer.roll/pitch/yaw: a level body holding heading 0 */
+  float attitude[3];      /* stabilizer.roll/pitch/yaw, deg */
   bool have_ideal;
   float ideal_pos[3], ideal_vel[3];
   uint64_t last_event_us;
@@ -89,7 +101,7 @@ typedef struct {
 
 void sitl_drone_init(sitl_drone_t *d, uint8_t radio_id, uint32_t seed, sitl_tx_fn on_tx,
                      sitl_setpoint_fn on_setpoint, void *cb_ctx);
-/* Restarts the EKF at kalman.initialX/Y/Z (done at init and by kalman.resetEstimation). */
+/* kalman.resetEstimation: the estimator restarts at kalman.initialX/Y/Z at the next tick. */
 void sitl_drone_reset_estimator(sitl_drone_t *d, uint64_t now_us);
 /* Re-derives stateEstimate after fc.posSource changed: the EKF's state, or the latest ideal sample
  * (if one came), handed to the core at once. */
@@ -102,9 +114,9 @@ void sitl_drone_receive(sitl_drone_t *d, const uint8_t *frame, size_t len, uint6
                         uint64_t now_us);
 /* The bench's true state of the DUT at now_us. */
 void sitl_drone_ideal(sitl_drone_t *d, const float pos[3], const float vel[3], uint64_t now_us);
-/* Time of the next internal radio event (packet sent or timeout); always exists. */
+/* Time of the next internal event (estimator tick, packet sent or timeout); always exists. */
 uint64_t sitl_drone_next_event(const sitl_drone_t *d);
-/* Handles the internal radio event due at now_us (call when now_us == sitl_drone_next_event). */
+/* Handles the internal events due at now_us (call when now_us == sitl_drone_next_event). */
 void sitl_drone_run_event(sitl_drone_t *d, uint64_t now_us);
 
 #endif

@@ -5,9 +5,10 @@
  * TOC (ids, CRC); cflib picks it up on the next connect.
  *
  * Log groups:
- *   stateEstimate  x, y, z (m), vx, vy, vz (m/s): EKF estimate, or the ideal feed (fc.posSource 1)
- *   stabilizer     roll, pitch, yaw (deg): the SITL body has no attitude dynamics; it is level
- *                  and holds heading 0 (the formation law commands yaw rate 0), so these are 0
+ *   stateEstimate  x, y, z (m), vx, vy, vz (m/s): Bitcraze's Kalman estimator (its externalised
+ *                  state), or the ideal feed (fc.posSource 1)
+ *   stabilizer     roll, pitch, yaw (deg): the Kalman estimator's attitude (the synthetic IMU of
+ *                  bitcraze/imu.h is level, so these stay near 0)
  *   fc             thesis rates (statsCnt, 500 ms) and what budgets need: setpoint velocity,
  *                  sequence and status, P2P-to-setpoint latency (us of DUT time, p99 resolution in
  *                  fc_stats.h), law execution times (us of host CPU time), event counters;
@@ -15,11 +16,14 @@
  *                  to the core, fc.P2PRate's count) are cumulative, for the budgets' checks
  *   ctrltarget     the latest setpoint: x, y, z (target, or (0, 0, altitude) for a follower),
  *                  vx, vy, vz (world frame)
- *   tdoaEngine     stRx ... stMiss as rates over 500 ms; cc, tof, tdoa for logId / logOthrId
- *   sitl           SITL counters: frames by kind, EKF updates, radio events, TX, link errors,
+ *   tdoaEngine     stRx ... stMiss as rates over 500 ms (Bitcraze's tdoaStats counters); cc, tof,
+ *                  tdoa for logId / logOthrId
+ *   sitl           SITL counters: frames by kind, Kalman TDoA updates, radio events, TX, link errors,
  *                  injections dropped on a full queue, CRTP packets accepted without effect
  * Params: fc.* (docs/design.md §1; stored in the core's param struct, whose types they match),
- * kalman.* and tdoa3.stddev / tdoaEngine.* (Crazyflie names), sitl.*.
+ * kalman.* and tdoa3.stddev / tdoaEngine.* (Crazyflie names, stored where the firmware keeps them:
+ * kalmanCoreParams_t, the tag's std dev, tdoaStats_t's new ids applied by tdoaStatsUpdate),
+ * sitl.* (sitl.imuTau: bitcraze/imu.h).
  */
 #include "sitl_vars.h"
 
@@ -104,19 +108,19 @@ static void get_tdoa_rate(sitl_t *s, unsigned which, uint32_t count, uint64_t no
   put_float(out, fc_rate_read(r, now_ms(now_us)));
 }
 
-#define TDOA_RATE_GETTER(fn, which, field)                                   \
-  static void fn(void *base, uint64_t now_us, void *out)                     \
-  {                                                                          \
-    sitl_t *s = base;                                                        \
-    get_tdoa_rate(s, which, s->drone.engine.stats.field, now_us, out);       \
+#define TDOA_RATE_GETTER(fn, which, field)                                                    \
+  static void fn(void *base, uint64_t now_us, void *out)                                      \
+  {                                                                                           \
+    sitl_t *s = base;                                                                         \
+    get_tdoa_rate(s, which, s->drone.tag.engine.stats.field.rateCounter.count, now_us, out);  \
   }
-TDOA_RATE_GETTER(get_st_rx, SITL_ST_RX, stRx)
-TDOA_RATE_GETTER(get_st_est, SITL_ST_EST, stEst)
-TDOA_RATE_GETTER(get_st_time, SITL_ST_TIME, stTime)
-TDOA_RATE_GETTER(get_st_found, SITL_ST_FOUND, stFound)
-TDOA_RATE_GETTER(get_st_cc, SITL_ST_CC, stCc)
-TDOA_RATE_GETTER(get_st_hit, SITL_ST_HIT, stHit)
-TDOA_RATE_GETTER(get_st_miss, SITL_ST_MISS, stMiss)
+TDOA_RATE_GETTER(get_st_rx, SITL_ST_RX, packetsReceived)
+TDOA_RATE_GETTER(get_st_est, SITL_ST_EST, packetsToEstimator)
+TDOA_RATE_GETTER(get_st_time, SITL_ST_TIME, timeIsGood)
+TDOA_RATE_GETTER(get_st_found, SITL_ST_FOUND, suitableDataFound)
+TDOA_RATE_GETTER(get_st_cc, SITL_ST_CC, clockCorrectionCount)
+TDOA_RATE_GETTER(get_st_hit, SITL_ST_HIT, contextHitCount)
+TDOA_RATE_GETTER(get_st_miss, SITL_ST_MISS, contextMissCount)
 
 const sitl_log_var_t sitl_log_vars[] = {
   MEM("stateEstimate", "x", SITL_LOG_FLOAT, drone.est_pos[0]),
@@ -168,9 +172,9 @@ const sitl_log_var_t sitl_log_vars[] = {
   FUN("tdoaEngine", "stCc", SITL_LOG_FLOAT, get_st_cc),
   FUN("tdoaEngine", "stHit", SITL_LOG_FLOAT, get_st_hit),
   FUN("tdoaEngine", "stMiss", SITL_LOG_FLOAT, get_st_miss),
-  MEM("tdoaEngine", "cc", SITL_LOG_FLOAT, drone.engine.stats.cc),
-  MEM("tdoaEngine", "tof", SITL_LOG_UINT16, drone.engine.stats.tof),
-  MEM("tdoaEngine", "tdoa", SITL_LOG_FLOAT, drone.engine.stats.tdoa),
+  MEM("tdoaEngine", "cc", SITL_LOG_FLOAT, drone.tag.engine.stats.clockCorrection),
+  MEM("tdoaEngine", "tof", SITL_LOG_UINT16, drone.tag.engine.stats.tof),
+  MEM("tdoaEngine", "tdoa", SITL_LOG_FLOAT, drone.tag.engine.stats.tdoa),
   MEM("sitl", "uwbRx", SITL_LOG_UINT32, drone.n.uwb_rx),
   MEM("sitl", "tdoaBad", SITL_LOG_UINT32, drone.n.tdoa_bad),
   MEM("sitl", "otherRx", SITL_LOG_UINT32, drone.n.other_rx),
@@ -192,7 +196,7 @@ static bool check_at_most_1(const void *value)
 
 static bool check_match_algo(const void *value)
 {
-  return *(const uint8_t *)value <= UWB_MATCH_YOUNGEST;
+  return *(const uint8_t *)value <= TdoaEngineMatchingAlgorithmYoungest;
 }
 
 static bool check_positive(const void *value)
@@ -218,16 +222,15 @@ const sitl_param_var_t sitl_param_vars[] = {
   PAR("fc", "p2pTxRate", SITL_PARAM_UINT16, drone.core.params.p2p_tx_rate_hz, NULL),
   PAR("fc", "missingTimeout", SITL_PARAM_UINT32, drone.core.params.missing_timeout_ms, NULL),
   PAR("fc", "posSource", SITL_PARAM_UINT8, drone.core.params.pos_source, check_at_most_1),
-  PAR("kalman", "initialX", SITL_PARAM_FLOAT, drone.ekf_params.initial[0], check_finite),
-  PAR("kalman", "initialY", SITL_PARAM_FLOAT, drone.ekf_params.initial[1], check_finite),
-  PAR("kalman", "initialZ", SITL_PARAM_FLOAT, drone.ekf_params.initial[2], check_finite),
+  PAR("kalman", "initialX", SITL_PARAM_FLOAT, drone.kalman.params.initialX, check_finite),
+  PAR("kalman", "initialY", SITL_PARAM_FLOAT, drone.kalman.params.initialY, check_finite),
+  PAR("kalman", "initialZ", SITL_PARAM_FLOAT, drone.kalman.params.initialZ, check_finite),
   PAR("kalman", "resetEstimation", SITL_PARAM_UINT8, drone.ekf_params.reset, NULL),
   PAR("tdoaEngine", "matchAlgo", SITL_PARAM_UINT8, drone.match_algo, check_match_algo),
-  PAR("tdoaEngine", "logId", SITL_PARAM_UINT8, drone.engine.stats.log_id, NULL),
-  PAR("tdoaEngine", "logOthrId", SITL_PARAM_UINT8, drone.engine.stats.log_other_id, NULL),
-  PAR("tdoa3", "stddev", SITL_PARAM_FLOAT, drone.engine.std_dev, check_positive),
+  PAR("tdoaEngine", "logId", SITL_PARAM_UINT8, drone.tag.engine.stats.newAnchorId, NULL),
+  PAR("tdoaEngine", "logOthrId", SITL_PARAM_UINT8, drone.tag.engine.stats.newRemoteAnchorId, NULL),
+  PAR("tdoa3", "stddev", SITL_PARAM_FLOAT, drone.tag.std_dev, check_positive),
   PAR("sitl", "radioId", SITL_PARAM_UINT8 | SITL_PARAM_RONLY, drone.radio_id, NULL),
-  PAR("sitl", "ekfVelIn", SITL_PARAM_UINT8, drone.ekf_params.velocity_input, check_at_most_1),
-  PAR("sitl", "ekfVelTau", SITL_PARAM_FLOAT, drone.ekf_params.velocity_tau_s, check_positive),
+  PAR("sitl", "imuTau", SITL_PARAM_FLOAT, drone.imu.tau_s, check_positive),
 };
 const uint16_t sitl_param_var_count = (uint16_t)(sizeof(sitl_param_vars) / sizeof(sitl_param_vars[0]));
