@@ -59,6 +59,12 @@ void sitl_imu_init(sitl_imu_t *m, uint32_t seed)
   const float oy = m->acc_offset_g[1];
   const float oz = 1.0f + m->acc_offset_g[2];
   m->acc_scale = sqrtf(ox * ox + oy * oy + oz * oz);
+  /* The sensors have run since before the estimator started: the low-passes are settled at rest. */
+  const float at_rest[3] = {ox / m->acc_scale, oy / m->acc_scale, oz / m->acc_scale};
+  for (int i = 0; i < 3; i++) {
+    (void)lpf2pReset(&m->acc_lpf[i], m->noise ? at_rest[i] : (i == 2 ? 1.0f : 0.0f));
+    (void)lpf2pReset(&m->gyro_lpf[i], m->gyro_residual_dps[i]);
+  }
 }
 
 void sitl_imu_sample(sitl_imu_t *m, const float cmd[3], float dt_s, Axis3f *acc, Axis3f *gyro)

@@ -52,7 +52,7 @@ static int decode_lpp(const uint8_t *payload, size_t at, size_t n, uwb_tdoa3_t *
   }
   for (size_t i = 0; i < 3u; i++) {
     const float v = read_f32(&payload[data + 4u * i]);
-    if (!isfinite(v)) {
+    if (!(fabsf(v) <= UWB_MAX_ANCHOR_COORD)) { /* false for NaN too */
       return UWB_TDOA3_ERR_LPP_POSITION;
     }
     out->position[i] = v;

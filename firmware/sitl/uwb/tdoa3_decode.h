@@ -21,8 +21,11 @@
  *    the 12 position bytes are ignored (the tag does not check the LPP length). Where the tag would
  *    read past the received frame (0xF0 without a type byte, or an anchor-position LPP shorter than
  *    12 data bytes) the frame is malformed: UWB_TDOA3_ERR_LPP_TYPE / UWB_TDOA3_ERR_LPP_POSITION.
- *    A non-finite coordinate is rejected with UWB_TDOA3_ERR_LPP_POSITION as well (deviation from
- *    the tag, which would feed NaN into its estimator; docs/design.md §3: malformed input is dropped).
+ *    A non-finite coordinate, or one beyond +-UWB_MAX_ANCHOR_COORD, is rejected with
+ *    UWB_TDOA3_ERR_LPP_POSITION as well (deviation from the tag, which would feed it into its
+ *    estimator: Bitcraze's kalman_core overflows on a coordinate of about 1e19 m or more, goes to
+ *    NaN and halts on its own ASSERT(!isnan(HPHR)), found by fuzz_tdoa3; docs/design.md §3:
+ *    malformed input is dropped).
  *
  * Fields are copied as the tag uses them: the header seq keeps all 8 on-air bits (the engine
  * masks it with 0x7F); a remote entry's seq byte is split into has_tof (bit 7) and seq (bits 0-6).
@@ -40,6 +43,7 @@
 #define UWB_PACKET_TYPE_TDOA3 0x30u
 #define UWB_PACKET_TYPE_P2P 0xF1u      /* thesis fork P2P position frame (docs/lps_tdoa3.md §6.1) */
 #define UWB_TDOA3_MAX_REMOTES 16u      /* 6-byte entries that fit in a UWB_FRAME_MAX_LEN frame */
+#define UWB_MAX_ANCHOR_COORD 1.0e4f    /* m: no LPS system is 10 km wide */
 
 typedef struct {
   uint8_t id;        /* remote anchor Ar */
@@ -69,7 +73,7 @@ typedef enum {
   UWB_TDOA3_ERR_HEADER = -5,       /* "tdoa3.header": fewer than 7 payload bytes */
   UWB_TDOA3_ERR_REMOTES = -6,      /* "tdoa3.remotes": remoteCount entries do not fit the frame */
   UWB_TDOA3_ERR_LPP_TYPE = -7,     /* "tdoa3.lpp.type": LPP header 0xF0 without a type byte */
-  UWB_TDOA3_ERR_LPP_POSITION = -8, /* "tdoa3.lpp.position": short or non-finite position */
+  UWB_TDOA3_ERR_LPP_POSITION = -8, /* "tdoa3.lpp.position": short, non-finite or implausible position */
 } uwb_tdoa3_err_t;
 
 /* Decode frame[0..len). Returns UWB_TDOA3_OK or a negative uwb_tdoa3_err_t. Never reads outside

@@ -1,45 +1,46 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
  * libFuzzer target for the UWB stack: arbitrary bytes are cut into receptions, each decoded and,
- * when it decodes, run through the TDoA engine (both matching algorithms) and the EKF.
+ * when it decodes, run through the tag's receive path on Bitcraze's TDoA engine (both matching
+ * algorithms) into Bitcraze's Kalman estimator as cf-sitl runs it (one round per reception).
  *
  * Input layout, repeated until the data runs out: [len u8][dt_ms u8][rx_step u32 LE][len bytes of
  * frame]. now_ms advances by dt_ms and the tag's 40-bit RX stamp by rx_step, so the engine sees
- * time going forward with arbitrary gaps, 32-bit and 40-bit wraps included. The engine and EKF
- * start fresh for every input. Any crash, sanitizer report or non-finite EKF state is a finding.
+ * time going forward with arbitrary gaps, 32-bit and 40-bit wraps included. The engines and the
+ * estimator start fresh for every input. Any crash, sanitizer report or failed Bitcraze ASSERT is
+ * a finding. A non-finite estimator state is not: kalman_core has no guard against an absurd but
+ * finite anchor position (an LPP coordinate of 1e37 m overflows the distances to inf and the state
+ * to NaN, and kalmanSupervisorIsStateWithinBounds does not catch NaN), on the Crazyflie as here;
+ * cf-sitl's core refuses such an estimate (fc_set_own_estimate).
  */
-#include <math.h>
 #include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
-#include "ekf.h"
+#include "kalman_task.h"
 #include "tdoa3_decode.h"
-#include "tdoa_engine.h"
+#include "tdoa3_tag.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
 #define RECORD_HEADER 6u
 
-static void feed_ekf(void *ctx, const uwb_tdoa_meas_t *m) {
-  uwb_ekf_t *k = ctx;
-  uwb_ekf_predict(k, 0.001f);
-  (void)uwb_ekf_update_tdoa(k, m, 0u);
-  for (int i = 0; i < UWB_EKF_STATES; i++) {
-    if (!isfinite(k->x[i]) || !isfinite(k->P[i][i])) {
-      abort();
-    }
-  }
+static void feed_estimator(void *ctx, const tdoaMeasurement_t *m) {
+  measurement_t q = {.type = MeasurementTypeTDOA};
+  q.data.tdoa = *m;
+  (void)kt_enqueue(ctx, &q);
 }
 
+
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
-  static uwb_tdoa_engine_t engines[2];
-  static uwb_ekf_t ekf;
-  static const float origin[3] = {1.0f, 1.0f, 1.0f};
-  uwb_tdoa_engine_init(&engines[0], UWB_MATCH_RANDOM);
-  uwb_tdoa_engine_init(&engines[1], UWB_MATCH_YOUNGEST);
-  uwb_ekf_init(&ekf, origin, 1.0f);
+  static uwb_tag_t tags[2];
+  static kt_t kalman;
+  uwb_tag_init(&tags[0], 0, TdoaEngineMatchingAlgorithmRandom);
+  uwb_tag_init(&tags[1], 0, TdoaEngineMatchingAlgorithmYoungest);
+  kt_init(&kalman, 0, true);
+  kalman.params.initialX = kalman.params.initialY = kalman.params.initialZ = 1.0f;
+  kt_reset(&kalman, 0);
 
   uint32_t now_ms = 0;
   uint64_t rx = 0;
@@ -61,10 +62,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     uwb_tdoa3_t pkt;
     if (uwb_tdoa3_decode(frame, take, &pkt) == UWB_TDOA3_OK) {
       for (int e = 0; e < 2; e++) {
-        uwb_tdoa_engine_process(&engines[e], &pkt, rx, now_ms, feed_ekf, &ekf);
+        uwb_tag_process(&tags[e], &pkt, rx, now_ms, feed_estimator, &kalman);
       }
     }
     free(frame);
+    kt_round(&kalman, now_ms);
   }
   return 0;
 }

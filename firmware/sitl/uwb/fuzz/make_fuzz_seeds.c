@@ -3,7 +3,7 @@
  * Writes the seed corpus of fuzz_tdoa3 into the directory argv[1]: short reception streams of the
  * simulated anchor world (tests/sim.h), encoded as anchor TDoA3 frames (docs/lps_tdoa3.md §1, §2.1)
  * in fuzz_tdoa3's record layout [len u8][dt_ms u8][rx_step u32 LE][frame]. Seeds give the fuzzer
- * valid streams that reach clock correction, matching and the EKF from the first run.
+ * valid streams that reach clock correction, matching and the estimator from the first run.
  */
 #include <stdio.h>
 #include <string.h>

@@ -16,7 +16,8 @@
 #include <string.h>
 
 #include "tdoa3_decode.h"
-#include "tdoa_engine.h"
+#include "physicalConstants.h"
+#include "tdoa3_tag.h"
 
 #define SIM_MAX_ANCHORS 8
 #define SIM_K_TICKS 32951.36     /* LOCODECK_ANTENNA_DELAY */
@@ -93,7 +94,7 @@ static void sim_tx(sim_t *s, int i, double t_s, uwb_tdoa3_t *pkt, uint64_t *rx40
     r->seq = s->heard_seq[i][j];
     r->rx_time = s->heard_rx[i][j];
     if (s->send_tof) {
-      const double tof = sim_dist(s->pos[i], s->pos[j]) / UWB_SPEED_OF_LIGHT * UWB_DW_TICK_HZ *
+      const double tof = sim_dist(s->pos[i], s->pos[j]) / SPEED_OF_LIGHT * UWB_DW_TICK_HZ *
                          (1.0 + s->clock[i].drift);
       r->has_tof = true;
       r->tof = (uint16_t)floor(tof + SIM_K_TICKS + 0.5);
@@ -109,13 +110,13 @@ static void sim_tx(sim_t *s, int i, double t_s, uwb_tdoa3_t *pkt, uint64_t *rx40
     if (j == i) {
       continue;
     }
-    const double arrival = t_s + sim_dist(s->pos[i], s->pos[j]) / UWB_SPEED_OF_LIGHT;
+    const double arrival = t_s + sim_dist(s->pos[i], s->pos[j]) / SPEED_OF_LIGHT;
     s->heard[j][i] = true;
     s->heard_seq[j][i] = s->seq[i];
     s->heard_rx[j][i] =
         (uint32_t)sim_wrap(sim_ticks(&s->clock[j], arrival) + SIM_K_TICKS, 4294967296.0);
   }
-  *t_rx_s = t_s + sim_dist(s->pos[i], s->tag) / UWB_SPEED_OF_LIGHT;
+  *t_rx_s = t_s + sim_dist(s->pos[i], s->tag) / SPEED_OF_LIGHT;
   *rx40 = sim_wrap(sim_ticks(&s->tag_clock, *t_rx_s) + SIM_K_TICKS, 1099511627776.0);
 }
 

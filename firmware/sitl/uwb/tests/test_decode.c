@@ -209,6 +209,15 @@ static void test_lpp_variants(void) {
   f[GOLDEN8_RANGE_END + 4u] = 0xC0;
   f[GOLDEN8_RANGE_END + 5u] = 0x7F;
   CHECK_EQ(decode_exact(f, sizeof golden8, &p), UWB_TDOA3_ERR_LPP_POSITION);
+  /* Finite but beyond 10 km: -4.25e37 in y (0xFE000000), as fuzz_tdoa3 found; 1e4 m passes. */
+  memcpy(f, golden8, sizeof golden8);
+  const uint8_t huge[4] = {0x00, 0x00, 0x00, 0xFE};
+  memcpy(&f[GOLDEN8_RANGE_END + 6u], huge, sizeof huge);
+  CHECK_EQ(decode_exact(f, sizeof golden8, &p), UWB_TDOA3_ERR_LPP_POSITION);
+  const float limit = UWB_MAX_ANCHOR_COORD;
+  memcpy(&f[GOLDEN8_RANGE_END + 6u], &limit, sizeof limit);
+  CHECK_EQ(decode_exact(f, sizeof golden8, &p), UWB_TDOA3_OK);
+  CHECK(p.position[1] == UWB_MAX_ANCHOR_COORD);
 }
 
 static void test_length_limit(void) {

@@ -1,10 +1,14 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* EKF (mm_tdoa update) and the integrator outlier filter. */
+/* Bitcraze's Kalman estimator as cf-sitl runs it (bitcraze/kalman_task.h: kalman_core, mm_tdoa,
+ * the integrator outlier filter, estimator_kalman.c's round) and the synthetic IMU (imu.h). */
 #include <string.h>
 
 #include "check.h"
-#include "ekf.h"
-#include "outlier_filter.h"
+#include "imu.h"
+#include "kalman_task.h"
+#include "mm_tdoa.h"
+#include "outlierFilterTdoa.h"
+#include "physicalConstants.h"
 
 static const float cage[8][3] = {
   {0.0f, 0.0f, 0.0f}, {4.0f, 0.0f, 0.0f}, {4.0f, 3.5f, 0.0f}, {0.0f, 3.5f, 0.0f},
@@ -18,26 +22,38 @@ static double dist3(const float a[3], const float b[3]) {
   return sqrt(dx * dx + dy * dy + dz * dz);
 }
 
+static void set_point(point_t *p, const float v[3]) {
+  p->x = v[0];
+  p->y = v[1];
+  p->z = v[2];
+}
+
 /* A noise-free measurement of the point t from anchors ar, an. */
-static uwb_tdoa_meas_t meas_of(const float t[3], int ar, int an) {
-  uwb_tdoa_meas_t m;
+static tdoaMeasurement_t meas_of(const float t[3], int ar, int an) {
+  tdoaMeasurement_t m;
   memset(&m, 0, sizeof m);
-  m.anchor_ids[0] = (uint8_t)ar;
-  m.anchor_ids[1] = (uint8_t)an;
-  memcpy(m.anchor_pos[0], cage[ar], sizeof m.anchor_pos[0]);
-  memcpy(m.anchor_pos[1], cage[an], sizeof m.anchor_pos[1]);
-  m.distance_diff = (float)(dist3(t, cage[an]) - dist3(t, cage[ar]));
-  m.std_dev = 0.15f;
+  m.anchorIds[0] = (uint8_t)ar;
+  m.anchorIds[1] = (uint8_t)an;
+  set_point(&m.anchorPositions[0], cage[ar]);
+  set_point(&m.anchorPositions[1], cage[an]);
+  m.distanceDiff = (float)(dist3(t, cage[an]) - dist3(t, cage[ar]));
+  m.stdDev = 0.15f;
   return m;
 }
 
-static bool state_is_finite(const uwb_ekf_t *k) {
-  for (int i = 0; i < UWB_EKF_STATES; i++) {
-    if (!isfinite(k->x[i])) {
+static void position(const kt_t *k, float pos[3]) {
+  pos[0] = k->state.position.x;
+  pos[1] = k->state.position.y;
+  pos[2] = k->state.position.z;
+}
+
+static bool state_is_finite(const kalmanCoreData_t *c) {
+  for (int i = 0; i < KC_STATE_DIM; i++) {
+    if (!isfinite(c->S[i])) {
       return false;
     }
-    for (int j = 0; j < UWB_EKF_STATES; j++) {
-      if (!isfinite(k->P[i][j])) {
+    for (int j = 0; j < KC_STATE_DIM; j++) {
+      if (!isfinite(c->P[i][j])) {
         return false;
       }
     }
@@ -45,91 +61,91 @@ static bool state_is_finite(const uwb_ekf_t *k) {
   return true;
 }
 
-/* Symmetric and positive definite: exact symmetry and a Cholesky factorisation in double. */
-static bool covariance_is_spd(const uwb_ekf_t *k) {
-  double L[UWB_EKF_STATES][UWB_EKF_STATES] = {{0.0}};
-  for (int i = 0; i < UWB_EKF_STATES; i++) {
-    for (int j = 0; j < UWB_EKF_STATES; j++) {
-      if (k->P[i][j] != k->P[j][i]) {
-        return false;
-      }
-    }
-  }
-  for (int i = 0; i < UWB_EKF_STATES; i++) {
-    for (int j = 0; j <= i; j++) {
-      double s = (double)k->P[i][j];
-      for (int l = 0; l < j; l++) {
-        s -= L[i][l] * L[j][l];
-      }
-      if (i == j) {
-        if (!(s > 0.0)) {
-          return false;
-        }
-        L[i][i] = sqrt(s);
-      } else {
-        L[i][j] = s / L[j][j];
-      }
-    }
-  }
-  return true;
+/* The IMU of a level body at rest or in uniform motion, as the sensors task enqueues it. */
+static void enqueue_still_imu(kt_t *k) {
+  measurement_t gyro = {.type = MeasurementTypeGyroscope};
+  measurement_t acc = {.type = MeasurementTypeAcceleration};
+  acc.data.acceleration.acc.z = 1.0f;
+  CHECK(kt_enqueue(k, &gyro));
+  CHECK(kt_enqueue(k, &acc));
 }
 
+static void enqueue_tdoa(kt_t *k, const tdoaMeasurement_t *m) {
+  measurement_t q = {.type = MeasurementTypeTDOA};
+  q.data.tdoa = *m;
+  CHECK(kt_enqueue(k, &q));
+}
+
+static void start_at(kt_t *k, const float start[3]) {
+  kt_init(k, 0, true);
+  k->params.initialX = start[0];
+  k->params.initialY = start[1];
+  k->params.initialZ = start[2];
+  kt_reset(k, 0);
+}
+
+/* A static point, a measurement of a cycling anchor pair about every 2.5 ms (400/s), 5 s. */
 static void test_converges_static(void) {
   const float truth[3] = {1.3f, 2.1f, 0.9f};
   const float start[3] = {2.0f, 1.75f, 1.5f};
-  uwb_ekf_t k;
-  uwb_ekf_init(&k, start, 1.0f);
-  int applied = 0;
-  bool spd_always = true;
-  for (int i = 0; i < 2000; i++) {
-    uwb_ekf_predict(&k, 0.0025f);
-    const int ar = i % 8;
-    const int an = (i / 8 + 1 + ar) % 8;  /* cycles through every ordered pair */
-    if (ar == an) {
-      continue;
+  static kt_t k;
+  start_at(&k, start);
+  int sent = 0;
+  for (uint32_t ms = 1; ms <= 5000; ms++) {
+    enqueue_still_imu(&k);
+    if (ms % 5u == 0u || ms % 5u == 3u) {
+      const int ar = sent % 8;
+      const int an = (sent / 8 + 1 + ar) % 8;
+      sent++;
+      if (ar != an) {
+        const tdoaMeasurement_t m = meas_of(truth, ar, an);
+        enqueue_tdoa(&k, &m);
+      }
     }
-    const uwb_tdoa_meas_t m = meas_of(truth, ar, an);
-    applied += uwb_ekf_update_tdoa(&k, &m, 1000u + (uint32_t)(i * 5 / 2)) ? 1 : 0;
-    spd_always = spd_always && covariance_is_spd(&k);
+    kt_round(&k, ms);
   }
   float pos[3];
-  float vel[3];
-  uwb_ekf_get(&k, pos, vel);
+  position(&k, pos);
   const double err = dist3(pos, truth);
-  printf("  static point: %d updates applied, final error %.3f mm, |v| %.4f m/s\n", applied,
-         err * 1000.0, sqrt((double)(vel[0] * vel[0] + vel[1] * vel[1] + vel[2] * vel[2])));
+  const velocity_t *v = &k.state.velocity;
+  printf("  static point: %u updates applied, %u skipped, final error %.3f mm, |v| %.4f m/s\n",
+         k.n.tdoa_applied, k.n.tdoa_skipped, err * 1000.0,
+         sqrt((double)(v->x * v->x + v->y * v->y + v->z * v->z)));
   CHECK(err < 0.005);
-  CHECK(fabsf(vel[0]) < 0.01f && fabsf(vel[1]) < 0.01f && fabsf(vel[2]) < 0.01f);
-  CHECK(spd_always);
-  CHECK(!k.outlier.open);    /* converged: the filter closed */
-  CHECK(applied > 1700);     /* only pairs with ar == an were skipped */
+  CHECK(fabsf(v->x) < 0.01f && fabsf(v->y) < 0.01f && fabsf(v->z) < 0.01f);
+  CHECK(state_is_finite(&k.core));
+  CHECK(!k.outlier.isFilterOpen);          /* converged: the filter closed */
+  CHECK(k.n.tdoa_applied > 1600);
+  CHECK_EQ(k.n.predictions, 500);          /* 100 Hz */
+  CHECK_EQ(k.n.rounds, 5000);
+  CHECK_EQ(k.n.queue_full, 0);
 }
 
 /* Feed one sample with error e (in std devs) dt_ms after the previous one. */
-static bool feed(uwb_outlier_filter_t *f, const uwb_tdoa_meas_t *m, float e, uint32_t *now,
+static bool feed(OutlierFilterTdoaState_t *f, const tdoaMeasurement_t *m, float e, uint32_t *now,
                  uint32_t dt_ms) {
   *now += dt_ms;
-  return uwb_outlier_filter_validate(f, m, e * m->std_dev, *now);
+  return outlierFilterTdoaValidateIntegrator(f, m, e * m->stdDev, *now);
 }
 
 static void test_outlier_thresholds(void) {
-  uwb_outlier_filter_t f;
-  uwb_outlier_filter_reset(&f);
+  OutlierFilterTdoaState_t f;
+  outlierFilterTdoaReset(&f);
   const float truth[3] = {1.0f, 1.0f, 1.0f};
-  const uwb_tdoa_meas_t m = meas_of(truth, 0, 6);
+  const tdoaMeasurement_t m = meas_of(truth, 0, 6);
   uint32_t now = 5000;
   /* Open: everything passes. Good samples (|e| < 2 sd) add dt, capped at 30 ms per sample. */
-  CHECK(f.open);
+  CHECK(f.isFilterOpen);
   for (int i = 0; i < 9; i++) {
     CHECK(feed(&f, &m, 1.9f, &now, 50));
   }
   CHECK_NEAR(f.integrator, 270.0, 0.0);
-  CHECK(f.open);                                   /* closes only above 270 */
+  CHECK(f.isFilterOpen);                           /* closes only above 270 */
   CHECK(feed(&f, &m, 10.0f, &now, 1));             /* open: even a bad one passes ... */
   CHECK_NEAR(f.integrator, 269.0, 0.0);            /* ... and lowers the integrator */
   CHECK(feed(&f, &m, 0.0f, &now, 2));
   CHECK_NEAR(f.integrator, 271.0, 0.0);
-  CHECK(!f.open);                                  /* > 270: closed */
+  CHECK(!f.isFilterOpen);                          /* > 270: closed */
   CHECK(feed(&f, &m, 1.99f, &now, 30));            /* just inside the 2 sd trigger: rises */
   CHECK(feed(&f, &m, 0.0f, &now, 30));
   CHECK_NEAR(f.integrator, 300.0, 0.0);            /* capped */
@@ -147,23 +163,23 @@ static void test_outlier_thresholds(void) {
   }
   CHECK(!feed(&f, &m, 5.0f, &now, 20));
   CHECK_NEAR(f.integrator, 30.0, 0.0);
-  CHECK(!f.open);
+  CHECK(!f.isFilterOpen);
   CHECK(!feed(&f, &m, 5.0f, &now, 1));
   CHECK_NEAR(f.integrator, 29.0, 0.0);
-  CHECK(f.open);
+  CHECK(f.isFilterOpen);
   CHECK(feed(&f, &m, 5.0f, &now, 30));
   CHECK_NEAR(f.integrator, 0.0, 0.0);              /* floored */
   /* Physically impossible (|dd| >= baseline): dropped without touching integrator or time. */
-  const uint32_t last = f.latest_ms;
-  uwb_tdoa_meas_t bad = m;
-  bad.distance_diff = -1.01f * (float)dist3(cage[0], cage[6]);
+  const uint32_t last = f.latestUpdateMs;
+  tdoaMeasurement_t bad = m;
+  bad.distanceDiff = -1.01f * (float)dist3(cage[0], cage[6]);
   CHECK(!feed(&f, &bad, 0.0f, &now, 30));
-  CHECK_EQ(f.latest_ms, last);
+  CHECK_EQ(f.latestUpdateMs, last);
   CHECK_NEAR(f.integrator, 0.0, 0.0);
   /* The uint32 ms clock may wrap: dt is taken modulo 2^32. */
-  uwb_outlier_filter_reset(&f);
-  f.latest_ms = UINT32_MAX - 5u;
-  CHECK(uwb_outlier_filter_validate(&f, &m, 0.0f, 4u));
+  outlierFilterTdoaReset(&f);
+  f.latestUpdateMs = UINT32_MAX - 5u;
+  CHECK(outlierFilterTdoaValidateIntegrator(&f, &m, 0.0f, 4u));
   CHECK_NEAR(f.integrator, 10.0, 0.0);
 }
 
@@ -171,163 +187,222 @@ static void test_outlier_thresholds(void) {
 static void test_single_update(void) {
   const float start[3] = {1.0f, 1.2f, 0.8f};
   const float truth[3] = {1.1f, 1.0f, 0.9f};
-  uwb_ekf_t k;
-  uwb_ekf_init(&k, start, 0.5f);
-  CHECK_NEAR(k.P[0][0], 0.25, 1e-7);
-  CHECK_NEAR(k.P[3][3], 1e-4, 1e-10);
-  CHECK_NEAR(k.P[0][3], 0.0, 0.0);
-  uwb_ekf_predict(&k, 0.1f);  /* couples position and velocity */
-  const uwb_ekf_t prior = k;
-  const uwb_tdoa_meas_t m = meas_of(truth, 1, 6);
-  CHECK(uwb_ekf_update_tdoa(&k, &m, 100u));
-  double h[UWB_EKF_STATES] = {0.0};
-  const double d1 = dist3(start, m.anchor_pos[1]);
-  const double d0 = dist3(start, m.anchor_pos[0]);
+  static kalmanCoreData_t c;
+  kalmanCoreParams_t params;
+  kalmanCoreDefaultParams(&params);
+  params.stdDevInitialPosition_xy = 0.5f;   /* inside the covariance bounds (100) */
+  params.stdDevInitialPosition_z = 0.5f;
+  params.initialX = start[0];
+  params.initialY = start[1];
+  params.initialZ = start[2];
+  kalmanCoreInit(&c, &params, 0);
+  CHECK_NEAR(c.P[KC_STATE_X][KC_STATE_X], 0.25, 1e-7);
+  CHECK_NEAR(c.P[KC_STATE_PX][KC_STATE_PX], 1e-4, 1e-10);
+  Axis3f acc = {.z = GRAVITY_MAGNITUDE};
+  Axis3f gyro = {.x = 0.0f};
+  kalmanCorePredict(&c, &params, &acc, &gyro, 100, true);  /* couples position and velocity */
+  kalmanCoreAddProcessNoise(&c, &params, 100);
+  static kalmanCoreData_t prior;
+  prior = c;
+  tdoaMeasurement_t m = meas_of(truth, 1, 6);
+  OutlierFilterTdoaState_t of;
+  outlierFilterTdoaReset(&of);
+  kalmanCoreUpdateWithTdoa(&c, &m, 100, &of);
+  double h[KC_STATE_DIM] = {0.0};
+  const float x0[3] = {prior.S[KC_STATE_X], prior.S[KC_STATE_Y], prior.S[KC_STATE_Z]};
+  const float a1[3] = {m.anchorPositions[1].x, m.anchorPositions[1].y, m.anchorPositions[1].z};
+  const float a0[3] = {m.anchorPositions[0].x, m.anchorPositions[0].y, m.anchorPositions[0].z};
+  const double d1 = dist3(x0, a1);
+  const double d0 = dist3(x0, a0);
   for (int i = 0; i < 3; i++) {
-    h[i] = ((double)start[i] - (double)m.anchor_pos[1][i]) / d1 -
-           ((double)start[i] - (double)m.anchor_pos[0][i]) / d0;
+    h[i] = ((double)x0[i] - (double)a1[i]) / d1 - ((double)x0[i] - (double)a0[i]) / d0;
   }
-  double ph[UWB_EKF_STATES] = {0.0};
+  double ph[KC_STATE_DIM] = {0.0};
   double s = 0.15 * 0.15;
-  for (int i = 0; i < UWB_EKF_STATES; i++) {
-    for (int j = 0; j < UWB_EKF_STATES; j++) {
+  for (int i = 0; i < KC_STATE_DIM; i++) {
+    for (int j = 0; j < KC_STATE_DIM; j++) {
       ph[i] += (double)prior.P[i][j] * h[j];
     }
     s += h[i] * ph[i];
   }
-  const double error = (double)m.distance_diff - (d1 - d0);
-  for (int i = 0; i < UWB_EKF_STATES; i++) {
-    CHECK_NEAR(k.x[i], (double)prior.x[i] + ph[i] / s * error, 1e-6);
-    for (int j = 0; j < UWB_EKF_STATES; j++) {
-      CHECK_NEAR(k.P[i][j], (double)prior.P[i][j] - ph[i] * ph[j] / s, 1e-6);
+  const double error = (double)m.distanceDiff - (d1 - d0);
+  for (int i = 0; i < KC_STATE_DIM; i++) {
+    CHECK_NEAR(c.S[i], (double)prior.S[i] + ph[i] / s * error, 1e-6);
+    for (int j = 0; j < KC_STATE_DIM; j++) {
+      CHECK_NEAR(c.P[i][j], (double)prior.P[i][j] - ph[i] * ph[j] / s, 1e-6);
     }
   }
 }
 
+/* Updates kalman_core skips: coincident anchors (the outlier filter drops |dd| >= baseline) and
+ * the estimate exactly on an anchor (d0 or d1 = 0). The state is left untouched and finite. */
 static void test_degenerate_geometry(void) {
+  static kt_t k;
   const float start[3] = {1.0f, 1.0f, 1.0f};
-  uwb_ekf_t k;
-  uwb_ekf_init(&k, start, 0.5f);
-  uwb_ekf_t before = k;
-  /* Coincident anchors: H = 0 and |dd| >= 0 baseline: refused, state untouched. */
-  uwb_tdoa_meas_t m = meas_of(start, 2, 2);
-  m.distance_diff = 0.0f;
-  CHECK(!uwb_ekf_update_tdoa(&k, &m, 100u));
-  CHECK(memcmp(k.x, before.x, sizeof k.x) == 0 && memcmp(k.P, before.P, sizeof k.P) == 0);
-  /* The estimate exactly on an anchor (d1 = 0 or d0 = 0): skipped. */
-  uwb_ekf_init(&k, cage[1], 0.5f);
+  start_at(&k, start);
+  kt_round(&k, 1);
+  tdoaMeasurement_t m = meas_of(start, 2, 2);
+  enqueue_tdoa(&k, &m);
+  kt_round(&k, 2);
+  CHECK_EQ(k.n.tdoa_applied, 0);
+  CHECK_EQ(k.n.tdoa_skipped, 1);
+  start_at(&k, cage[1]);
+  kt_round(&k, 1);
   m = meas_of(cage[1], 0, 1);
-  CHECK(!uwb_ekf_update_tdoa(&k, &m, 100u));
+  enqueue_tdoa(&k, &m);
   m = meas_of(cage[1], 1, 0);
-  CHECK(!uwb_ekf_update_tdoa(&k, &m, 100u));
-  CHECK(state_is_finite(&k));
-  /* std_dev 0 or non-finite numbers: refused. */
-  uwb_ekf_init(&k, start, 0.5f);
-  m = meas_of(start, 0, 6);
-  m.std_dev = 0.0f;
-  CHECK(!uwb_ekf_update_tdoa(&k, &m, 100u));
-  m = meas_of(start, 0, 6);
-  m.distance_diff = NAN;
-  CHECK(!uwb_ekf_update_tdoa(&k, &m, 100u));
-  m = meas_of(start, 0, 6);
-  m.anchor_pos[1][2] = INFINITY;
-  CHECK(!uwb_ekf_update_tdoa(&k, &m, 100u));
-  /* Far out on the baseline's extension: H is almost 0; many updates stay finite and SPD. */
-  const float far[3] = {-1000.0f, 0.0f, 0.0f};
-  uwb_ekf_init(&k, far, 0.5f);
-  for (int i = 0; i < 200; i++) {
-    uwb_ekf_predict(&k, 0.01f);
-    m = meas_of(far, 0, 1);
-    m.distance_diff = 3.9f;
-    (void)uwb_ekf_update_tdoa(&k, &m, 100u + 10u * (uint32_t)i);
-  }
-  CHECK(state_is_finite(&k));
-  CHECK(covariance_is_spd(&k));
-  /* Huge or zero time steps. */
-  uwb_ekf_init(&k, start, 0.5f);
-  before = k;
-  uwb_ekf_predict(&k, 0.0f);
-  uwb_ekf_predict(&k, -1.0f);
-  uwb_ekf_predict(&k, NAN);
-  CHECK(memcmp(k.x, before.x, sizeof k.x) == 0 && memcmp(k.P, before.P, sizeof k.P) == 0);
-  uwb_ekf_predict(&k, 1e6f);
-  CHECK(state_is_finite(&k));
-  CHECK(covariance_is_spd(&k));
-  CHECK(k.P[0][0] <= 100.001f && k.P[3][3] <= 100.001f);
+  enqueue_tdoa(&k, &m);
+  kt_round(&k, 2);
+  CHECK_EQ(k.n.tdoa_skipped, 2);
+  CHECK(state_is_finite(&k.core));
 }
 
-static void test_process_models(void) {
-  const float origin[3] = {0.0f, 0.0f, 0.0f};
-  uwb_ekf_t k;
-  float pos[3];
-  float vel[3];
-  /* Constant velocity: p' = p + v dt. */
-  uwb_ekf_init(&k, origin, 0.1f);
-  k.x[3] = 0.2f;
-  for (int i = 0; i < 100; i++) {
-    uwb_ekf_predict(&k, 0.01f);
+/* estimator_kalman.c's schedule: 100 Hz predictions, a 20-entry queue, resets. */
+static void test_schedule(void) {
+  static kt_t k;
+  const float origin[3] = {0.5f, 0.5f, 1.0f};
+  start_at(&k, origin);
+  for (uint32_t ms = 1; ms <= 1000; ms++) {
+    enqueue_still_imu(&k);
+    kt_round(&k, ms);
   }
-  uwb_ekf_get(&k, pos, vel);
-  CHECK_NEAR(pos[0], 0.2, 1e-5);
-  CHECK_NEAR(vel[0], 0.2, 1e-6);
-  CHECK(k.P[0][0] > 0.01f);                  /* uncertainty grows without measurements */
-  /* Velocity lag towards u = (0.5, -0.25, 0) with tau 0.1 s from rest: after 1 s, v ~ u and
-   * x = u (t - tau (1 - exp(-t / tau))). Splitting dt differently gives the same result. */
-  const float u[3] = {0.5f, -0.25f, 0.0f};
-  uwb_ekf_t k2;
-  uwb_ekf_init(&k, origin, 0.1f);
-  uwb_ekf_init(&k2, origin, 0.1f);
-  uwb_ekf_set_velocity_input(&k, u, 0.1f);
-  uwb_ekf_set_velocity_input(&k2, u, 0.1f);
-  for (int i = 0; i < 100; i++) {
-    uwb_ekf_predict(&k, 0.01f);
+  CHECK_EQ(k.n.predictions, 100);  /* at 1, 11, ..., 991 ms */
+  CHECK_EQ(k.core.lastPredictionMs, 991);
+  /* At rest with an exact IMU the state stays put (but for z: the first prediction, at 1 ms,
+   * comes before any IMU sample was dequeued, so the body falls for 1 ms: vz = -9.81 mm/s, as in
+   * the firmware's first round); the uncertainty grows. */
+  CHECK_NEAR(k.state.position.x, 0.5, 1e-5);
+  CHECK_NEAR(k.state.position.z, 1.0 - 0.00981, 5e-4);
+  CHECK(k.core.P[KC_STATE_PX][KC_STATE_PX] > 1e-4f);
+  /* Uniform motion: p' = p + v dt (no drag by default). */
+  k.core.S[KC_STATE_PX] = 0.2f;
+  for (uint32_t ms = 1001; ms <= 2000; ms++) {
+    enqueue_still_imu(&k);
+    kt_round(&k, ms);
   }
-  for (int i = 0; i < 10; i++) {
-    uwb_ekf_predict(&k2, 0.1f);
+  CHECK_NEAR(k.state.position.x, 0.7, 1e-3);
+  CHECK_NEAR(k.state.velocity.x, 0.2, 1e-4);
+  /* The queue holds 20: the 21st measurement is dropped. */
+  const tdoaMeasurement_t m = meas_of(origin, 0, 6);
+  measurement_t q = {.type = MeasurementTypeTDOA};
+  q.data.tdoa = m;
+  for (int i = 0; i < 20; i++) {
+    CHECK(kt_enqueue(&k, &q));
   }
-  uwb_ekf_get(&k, pos, vel);
-  const double expect_x = 0.5 * (1.0 - 0.1 * (1.0 - exp(-10.0)));
-  CHECK_NEAR(pos[0], expect_x, 1e-4);
-  CHECK_NEAR(pos[1], -0.5 * expect_x, 1e-4);
-  CHECK_NEAR(vel[0], 0.5, 1e-4);
-  CHECK_NEAR(k2.x[0], k.x[0], 1e-4);
-  CHECK_NEAR(k2.P[0][0], k.P[0][0], 1e-4 * (double)k.P[0][0]);
-  CHECK(covariance_is_spd(&k));
-  /* Invalid tau is ignored; clearing returns to constant velocity. */
-  uwb_ekf_init(&k, origin, 0.1f);
-  uwb_ekf_set_velocity_input(&k, u, 0.0f);
-  CHECK(!k.has_velocity_input);
-  uwb_ekf_set_velocity_input(&k, u, 0.2f);
-  CHECK(k.has_velocity_input);
-  uwb_ekf_clear_velocity_input(&k);
-  uwb_ekf_predict(&k, 1.0f);
-  CHECK_NEAR(k.x[0], 0.0, 0.0);
+  CHECK(!kt_enqueue(&k, &q));
+  CHECK_EQ(k.n.queue_full, 1);
+  kt_round(&k, 2001);
+  CHECK_EQ(k.count, 0);
+  CHECK_EQ(k.n.tdoa_applied + k.n.tdoa_skipped, 20);
+  /* A requested reset happens at the next round, at kalman.initial*. */
+  k.params.initialX = 3.0f;
+  k.reset_requested = true;
+  kt_round(&k, 2002);
+  CHECK_NEAR(k.state.position.x, 3.0, 0.0);
+  CHECK_EQ(k.n.resets, 2);
+  /* The supervisor: a state beyond 100 m or 10 m/s resets at the round after. */
+  k.core.S[KC_STATE_PY] = 20.0f;
+  kt_round(&k, 2003);
+  CHECK(k.reset_requested);
+  kt_round(&k, 2004);
+  CHECK(!k.reset_requested);
+  CHECK_EQ(k.n.resets, 3);
+  CHECK_NEAR(k.state.velocity.y, 0.0, 1e-3);
 }
 
-/* A moving point tracked with the velocity input: the estimate follows within a few cm. */
+/* A point in uniform motion at (0.3, 0.1, 0) m/s from t = 0, the IMU telling only gravity: TDoA
+ * alone brings the velocity and the estimate follows within a few cm. Not closer: in flight
+ * kalman_core explains part of the initial velocity error as a tilt (about 1 deg here) that a gyro
+ * reading 0 never takes back, and keeps a steady lag against it (about 3 cm, vx 0.39 m/s). */
 static void test_tracks_moving_point(void) {
   const float start[3] = {1.0f, 1.0f, 1.0f};
   const float v[3] = {0.3f, 0.1f, 0.0f};
-  uwb_ekf_t k;
-  uwb_ekf_init(&k, start, 0.3f);
-  uwb_ekf_set_velocity_input(&k, v, 0.05f);
+  static kt_t k;
+  start_at(&k, start);
   float truth[3];
   memcpy(truth, start, sizeof truth);
-  for (int i = 0; i < 2000; i++) {
+  int sent = 0;
+  for (uint32_t ms = 1; ms <= 6000; ms++) {
     for (int a = 0; a < 3; a++) {
-      truth[a] += v[a] * 0.0025f;
+      truth[a] += v[a] * 0.001f;
     }
-    uwb_ekf_predict(&k, 0.0025f);
-    const int ar = i % 8;
-    const int an = (ar + 1 + (i / 8) % 7) % 8;
-    const uwb_tdoa_meas_t m = meas_of(truth, ar, an);
-    (void)uwb_ekf_update_tdoa(&k, &m, 1000u + (uint32_t)(i * 5 / 2));
+    enqueue_still_imu(&k);
+    if (ms % 5u == 0u || ms % 5u == 3u) {
+      const int ar = sent % 8;
+      const int an = (ar + 1 + (sent / 8) % 7) % 8;
+      sent++;
+      const tdoaMeasurement_t m = meas_of(truth, ar, an);
+      enqueue_tdoa(&k, &m);
+    }
+    kt_round(&k, ms);
   }
   float pos[3];
-  float vel[3];
-  uwb_ekf_get(&k, pos, vel);
-  CHECK(dist3(pos, truth) < 0.02);
-  CHECK_NEAR(vel[0], 0.3, 0.02);
+  position(&k, pos);
+  printf("  moving point: error %.1f mm, vx %.3f m/s\n", dist3(pos, truth) * 1000.0,
+         (double)k.state.velocity.x);
+  CHECK(dist3(pos, truth) < 0.05);
+  CHECK_NEAR(k.state.velocity.x, 0.3, 0.15);
+}
+
+/* The synthetic BMI088: exact without noise, seeded, close to its figures with noise. */
+static void test_imu(void) {
+  static sitl_imu_t imu;
+  Axis3f acc;
+  Axis3f gyro;
+  const float still[3] = {0.0f, 0.0f, 0.0f};
+  sitl_imu_init(&imu, 7u);
+  imu.noise = false;
+  for (int i = 0; i < 100; i++) {
+    sitl_imu_sample(&imu, still, 0.001f, &acc, &gyro);
+  }
+  CHECK_NEAR(acc.z, 1.0, 1e-5);   /* the low-passes' start (settled with the offsets) has decayed */
+  CHECK_NEAR(acc.x, 0.0, 1e-6);
+  CHECK_NEAR(gyro.y, 0.0, 1e-9);
+  /* A velocity command of 1 m/s in x: the lag's acceleration 1/tau m/s^2 at first, decaying. */
+  const float cmd[3] = {1.0f, 0.0f, 0.0f};
+  for (int i = 0; i < 250; i++) {
+    sitl_imu_sample(&imu, cmd, 0.001f, &acc, &gyro);
+  }
+  CHECK_NEAR(imu.vel[0], 1.0 - exp(-1.0), 1e-4);
+  CHECK_NEAR(acc.x * 9.81f, exp(-1.0) / 0.25, 0.05);   /* after the 30 Hz low-pass's delay */
+
+  /* With noise: 10 s at rest. */
+  sitl_imu_init(&imu, 7u);
+  double sum_z = 0.0;
+  double sum_x = 0.0;
+  double sum_gx = 0.0;
+  double sq_gx = 0.0;
+  const int n = 10000;
+  for (int i = 0; i < n; i++) {
+    sitl_imu_sample(&imu, still, 0.001f, &acc, &gyro);
+    sum_z += (double)acc.z;
+    sum_x += (double)acc.x;
+    sum_gx += (double)gyro.x;
+    sq_gx += (double)gyro.x * (double)gyro.x;
+  }
+  const double mean_gx = sum_gx / n;
+  const double sd_gx = sqrt(sq_gx / n - mean_gx * mean_gx);
+  printf("  imu at rest: acc x %.4f z %.5f g, gyro x mean %.4f sd %.4f deg/s\n", sum_x / n,
+         sum_z / n, mean_gx, sd_gx);
+  const float oz = 1.0f + imu.acc_offset_g[2];
+  CHECK_NEAR(sum_z / n, (double)(oz / imu.acc_scale), 1e-3);  /* the scale calibration */
+  CHECK_NEAR(sum_x / n, (double)(imu.acc_offset_g[0] / imu.acc_scale), 1e-3);
+  CHECK(fabs((double)imu.acc_offset_g[0]) < 0.1);
+  CHECK_NEAR(mean_gx, (double)imu.gyro_residual_dps[0], 0.01);
+  CHECK(sd_gx > 0.05 && sd_gx < 0.3);   /* 0.31 deg/s white, through the 80 Hz low-pass */
+  /* The same seed gives the same samples, another seed others. */
+  static sitl_imu_t again;
+  static sitl_imu_t other;
+  sitl_imu_init(&again, 7u);
+  sitl_imu_init(&other, 8u);
+  sitl_imu_init(&imu, 7u);
+  Axis3f acc2;
+  Axis3f acc3;
+  sitl_imu_sample(&imu, still, 0.001f, &acc, &gyro);
+  sitl_imu_sample(&again, still, 0.001f, &acc2, &gyro);
+  sitl_imu_sample(&other, still, 0.001f, &acc3, &gyro);
+  CHECK(memcmp(&acc, &acc2, sizeof acc) == 0);
+  CHECK(memcmp(&acc, &acc3, sizeof acc) != 0);
 }
 
 int main(int argc, char **argv) {
@@ -336,7 +411,8 @@ int main(int argc, char **argv) {
   test_outlier_thresholds();
   test_single_update();
   test_degenerate_geometry();
-  test_process_models();
+  test_schedule();
   test_tracks_moving_point();
+  test_imu();
   return check_summary(argv[0]);
 }

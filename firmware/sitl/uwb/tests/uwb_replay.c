@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /*
- * uwb-replay: run recorded receptions through the UWB stack's decoder and TDoA engine.
+ * uwb-replay: run recorded receptions through the UWB stack's decoder and the tag's receive path
+ * on Bitcraze's TDoA engine (tdoa3_tag.h), as cf-sitl does.
  *
  *   uwb-replay [--match random|youngest|none] < stream
  *
@@ -20,7 +21,7 @@
 #include <string.h>
 
 #include "tdoa3_decode.h"
-#include "tdoa_engine.h"
+#include "tdoa3_tag.h"
 
 #define MAX_FRAME_BYTES 256u
 #define MAX_LINE (48u + 2u * MAX_FRAME_BYTES)
@@ -29,10 +30,10 @@ typedef struct {
   unsigned long line;
 } replay_ctx_t;
 
-static void print_meas(void *ctx, const uwb_tdoa_meas_t *m) {
+static void print_meas(void *ctx, const tdoaMeasurement_t *m) {
   const replay_ctx_t *c = ctx;
-  printf("meas %lu %u %u %.9g\n", c->line, (unsigned)m->anchor_ids[0], (unsigned)m->anchor_ids[1],
-         (double)m->distance_diff);
+  printf("meas %lu %u %u %.9g\n", c->line, (unsigned)m->anchorIds[0], (unsigned)m->anchorIds[1],
+         (double)m->distanceDiff);
 }
 
 static int fail(unsigned long line, const char *field, const char *reason) {
@@ -63,8 +64,8 @@ static int parse_decimal(char **p, uint64_t max, uint64_t *value) {
   return 0;
 }
 
-static int parse_match(int argc, char **argv, uwb_match_algo_t *algo) {
-  *algo = UWB_MATCH_RANDOM;
+static int parse_match(int argc, char **argv, tdoaEngineMatchingAlgorithm_t *algo) {
+  *algo = TdoaEngineMatchingAlgorithmRandom;
   if (argc == 1) {
     return 0;
   }
@@ -72,11 +73,11 @@ static int parse_match(int argc, char **argv, uwb_match_algo_t *algo) {
     return -1;
   }
   if (strcmp(argv[2], "random") == 0) {
-    *algo = UWB_MATCH_RANDOM;
+    *algo = TdoaEngineMatchingAlgorithmRandom;
   } else if (strcmp(argv[2], "youngest") == 0) {
-    *algo = UWB_MATCH_YOUNGEST;
+    *algo = TdoaEngineMatchingAlgorithmYoungest;
   } else if (strcmp(argv[2], "none") == 0) {
-    *algo = UWB_MATCH_NONE;
+    *algo = TdoaEngineMatchingAlgorithmNone;
   } else {
     return -1;
   }
@@ -84,13 +85,13 @@ static int parse_match(int argc, char **argv, uwb_match_algo_t *algo) {
 }
 
 int main(int argc, char **argv) {
-  uwb_match_algo_t algo;
+  tdoaEngineMatchingAlgorithm_t algo;
   if (parse_match(argc, argv, &algo) != 0) {
     fprintf(stderr, "usage: uwb-replay [--match random|youngest|none] < stream\n");
     return 2;
   }
-  static uwb_tdoa_engine_t engine;
-  uwb_tdoa_engine_init(&engine, algo);
+  static uwb_tag_t tag;
+  uwb_tag_init(&tag, 0, algo);
   static char buf[MAX_LINE + 2u];
   static uint8_t frame[MAX_FRAME_BYTES];
   replay_ctx_t ctx = {0};
@@ -136,9 +137,9 @@ int main(int argc, char **argv) {
     uwb_tdoa3_t pkt;
     const int rc = uwb_tdoa3_decode(frame, hex_len / 2u, &pkt);
     if (rc == UWB_TDOA3_OK) {
-      uwb_tdoa_engine_process(&engine, &pkt, rx_ticks, (uint32_t)now_ms, print_meas, &ctx);
+      uwb_tag_process(&tag, &pkt, rx_ticks, (uint32_t)now_ms, print_meas, &ctx);
     } else {
-      uwb_tdoa_engine_count_rx(&engine);
+      uwb_tag_count_rx(&tag);
       if (rc == UWB_TDOA3_ERR_TYPE) {
         other++;
       } else {
@@ -150,9 +151,12 @@ int main(int argc, char **argv) {
   if (ferror(stdin)) {
     return fail(ctx.line, "stdin", "read error");
   }
-  const uwb_tdoa_stats_t *s = &engine.stats;
+  const tdoaStats_t *s = &tag.engine.stats;
   printf("stats stRx=%" PRIu32 " stEst=%" PRIu32 " stTime=%" PRIu32 " stFound=%" PRIu32
          " stCc=%" PRIu32 " stHit=%" PRIu32 " stMiss=%" PRIu32 " dropped=%lu other=%lu\n",
-         s->stRx, s->stEst, s->stTime, s->stFound, s->stCc, s->stHit, s->stMiss, dropped, other);
+         s->packetsReceived.rateCounter.count, s->packetsToEstimator.rateCounter.count,
+         s->timeIsGood.rateCounter.count, s->suitableDataFound.rateCounter.count,
+         s->clockCorrectionCount.rateCounter.count, s->contextHitCount.rateCounter.count,
+         s->contextMissCount.rateCounter.count, dropped, other);
   return 0;
 }
