@@ -229,11 +229,9 @@ void sitl_drone_pos_source_changed(sitl_drone_t *d, uint64_t now_us)
       memcpy(d->est_vel, d->ideal_vel, sizeof(d->est_vel));
       publish_estimate(d, now_us);
     }
-  } else {
+  } else if (d->n.ekf_updates > 0) {
     take_estimate(d);
-    if (d->n.ekf_updates > 0) {
-      publish_estimate(d, now_us);
-    }
+    publish_estimate(d, now_us);
   }
 }
 

@@ -103,8 +103,9 @@ void sitl_drone_init(sitl_drone_t *d, uint8_t radio_id, uint32_t seed, sitl_tx_f
                      sitl_setpoint_fn on_setpoint, void *cb_ctx);
 /* kalman.resetEstimation: the estimator restarts at kalman.initialX/Y/Z at the next tick. */
 void sitl_drone_reset_estimator(sitl_drone_t *d, uint64_t now_us);
-/* Re-derives stateEstimate after fc.posSource changed: the EKF's state, or the latest ideal sample
- * (if one came), handed to the core at once. */
+/* Re-derives stateEstimate after fc.posSource changed: the estimator's state (once it applied a
+ * TDoA update; else from the next tick on), or the latest ideal sample (if one came), handed to
+ * the core at once. */
 void sitl_drone_pos_source_changed(sitl_drone_t *d, uint64_t now_us);
 /* Applies tdoaEngine.matchAlgo (0, 1 or 2). */
 void sitl_drone_set_match_algo(sitl_drone_t *d, uint8_t algo);

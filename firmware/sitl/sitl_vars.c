@@ -23,7 +23,7 @@
  * Params: fc.* (docs/design.md §1; stored in the core's param struct, whose types they match),
  * kalman.* and tdoa3.stddev / tdoaEngine.* (Crazyflie names, stored where the firmware keeps them:
  * kalmanCoreParams_t, the tag's std dev, tdoaStats_t's new ids applied by tdoaStatsUpdate),
- * sitl.* (sitl.imuTau: bitcraze/imu.h).
+ * sitl.* (sitl.imuTau, sitl.imuNoise: bitcraze/imu.h).
  */
 #include "sitl_vars.h"
 
@@ -232,5 +232,6 @@ const sitl_param_var_t sitl_param_vars[] = {
   PAR("tdoa3", "stddev", SITL_PARAM_FLOAT, drone.tag.std_dev, check_positive),
   PAR("sitl", "radioId", SITL_PARAM_UINT8 | SITL_PARAM_RONLY, drone.radio_id, NULL),
   PAR("sitl", "imuTau", SITL_PARAM_FLOAT, drone.imu.tau_s, check_positive),
+  PAR("sitl", "imuNoise", SITL_PARAM_UINT8, drone.imu.noise, check_at_most_1),
 };
 const uint16_t sitl_param_var_count = (uint16_t)(sizeof(sitl_param_vars) / sizeof(sitl_param_vars[0]));

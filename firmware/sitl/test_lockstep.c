@@ -434,12 +434,12 @@ static void test_link_errors(void)
   tdoa[13] = 3;
   tdoa[21] = 0x30;
   send_frame(tdoa, sizeof(tdoa), 1, 0, -1);
-  CHECK_EQ(s.drone.engine.stats.stRx, 1);
+  CHECK_EQ(s.drone.tag.engine.stats.packetsReceived.rateCounter.count, 1);
   CHECK_EQ(s.drone.n.tdoa_bad, 0);
   tdoa[27] = 3; /* three remotes that are not there */
   send_frame(tdoa, sizeof(tdoa), 2, 0, -1);
   CHECK_EQ(s.drone.n.tdoa_bad, 1);
-  CHECK_EQ(s.drone.engine.stats.stRx, 2);
+  CHECK_EQ(s.drone.tag.engine.stats.packetsReceived.rateCounter.count, 2);
 
   /* fc.posSource: an ideal sample is kept, and used as soon as the source switches to it */
   send_ideal(0, 1.0f, 2.0f, 3.0f);

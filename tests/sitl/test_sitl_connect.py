@@ -55,8 +55,8 @@ PARAMS = {  # name: (type, read-only, default as cflib shows it)
     "tdoaEngine.logOthrId": ("uint8_t", False, "1"),
     "tdoa3.stddev": ("float", False, str(struct.unpack("<f", struct.pack("<f", 0.15))[0])),
     "sitl.radioId": ("uint8_t", True, "38"),
-    "sitl.ekfVelIn": ("uint8_t", False, "0"),
-    "sitl.ekfVelTau": ("float", False, str(struct.unpack("<f", struct.pack("<f", 0.2))[0])),
+    "sitl.imuTau": ("float", False, str(struct.unpack("<f", struct.pack("<f", 0.25))[0])),
+    "sitl.imuNoise": ("uint8_t", False, "1"),
 }
 
 

@@ -46,7 +46,7 @@ void sitl_imu_init(sitl_imu_t *m, uint32_t seed)
 {
   memset(m, 0, sizeof(*m));
   m->rng = 0x5EED1AB5ull ^ ((uint64_t)seed << 32);
-  m->noise = true;
+  m->noise = 1u;
   m->tau_s = SITL_IMU_DEFAULT_TAU_S;
   const float gyro_sigma = GYRO_DENSITY_DPS * sqrtf(NOISE_BANDWIDTH_HZ);
   for (int i = 0; i < 3; i++) {
@@ -62,7 +62,7 @@ void sitl_imu_init(sitl_imu_t *m, uint32_t seed)
   /* The sensors have run since before the estimator started: the low-passes are settled at rest. */
   const float at_rest[3] = {ox / m->acc_scale, oy / m->acc_scale, oz / m->acc_scale};
   for (int i = 0; i < 3; i++) {
-    (void)lpf2pReset(&m->acc_lpf[i], m->noise ? at_rest[i] : (i == 2 ? 1.0f : 0.0f));
+    (void)lpf2pReset(&m->acc_lpf[i], at_rest[i]);
     (void)lpf2pReset(&m->gyro_lpf[i], m->gyro_residual_dps[i]);
   }
 }
@@ -70,15 +70,15 @@ void sitl_imu_init(sitl_imu_t *m, uint32_t seed)
 void sitl_imu_sample(sitl_imu_t *m, const float cmd[3], float dt_s, Axis3f *acc, Axis3f *gyro)
 {
   const float decay = m->tau_s > 0.0f ? expf(-dt_s / m->tau_s) : 0.0f;
-  const float acc_sigma = m->noise ? ACC_DENSITY_G * sqrtf(NOISE_BANDWIDTH_HZ) : 0.0f;
-  const float gyro_sigma = m->noise ? GYRO_DENSITY_DPS * sqrtf(NOISE_BANDWIDTH_HZ) : 0.0f;
+  const float acc_sigma = m->noise != 0u ? ACC_DENSITY_G * sqrtf(NOISE_BANDWIDTH_HZ) : 0.0f;
+  const float gyro_sigma = m->noise != 0u ? GYRO_DENSITY_DPS * sqrtf(NOISE_BANDWIDTH_HZ) : 0.0f;
   for (int i = 0; i < 3; i++) {
     const float v = cmd[i] + (m->vel[i] - cmd[i]) * decay;
     const float a = dt_s > 0.0f ? (v - m->vel[i]) / dt_s : 0.0f;
     m->vel[i] = v;
     float specific = a / G_MS2 + (i == 2 ? 1.0f : 0.0f);
     float rate = 0.0f;
-    if (m->noise) {
+    if (m->noise != 0u) {
       specific = (specific + m->acc_offset_g[i] + acc_sigma * normal(m)) / m->acc_scale;
       rate = m->gyro_residual_dps[i] + gyro_sigma * normal(m);
     }

@@ -45,7 +45,7 @@ typedef struct {
   uint64_t rng;               /* splitmix64 state */
   bool has_spare;
   float spare;                /* second Box-Muller normal */
-  bool noise;                 /* BMI088 noise and offsets on (default) */
+  uint8_t noise;              /* sitl.imuNoise: 1 = BMI088 noise and offsets (default), 0 = exact */
   float tau_s;                /* sitl.imuTau */
   float vel[3];               /* modelled world velocity, m/s */
   float acc_offset_g[3];      /* zero-g offset */

@@ -351,7 +351,7 @@ static void test_imu(void) {
   Axis3f gyro;
   const float still[3] = {0.0f, 0.0f, 0.0f};
   sitl_imu_init(&imu, 7u);
-  imu.noise = false;
+  imu.noise = 0u;
   for (int i = 0; i < 100; i++) {
     sitl_imu_sample(&imu, still, 0.001f, &acc, &gyro);
   }
