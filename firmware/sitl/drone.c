@@ -73,7 +73,7 @@ void sitl_drone_init(sitl_drone_t *d, uint8_t radio_id, uint32_t seed, sitl_tx_f
   fc_init(&d->core, radio_id);
   uwb_tag_init(&d->tag, 0, TdoaEngineMatchingAlgorithmRandom);
   d->match_algo = TdoaEngineMatchingAlgorithmRandom;
-  kt_init(&d->kalman, 0, true);
+  kt_init(&d->kalman, 0, false);
   sitl_imu_init(&d->imu, seed);
   take_estimate(d);
   d->next_tick_us = SITL_TICK_US;

@@ -24,9 +24,13 @@
  * Besides the radio events, every millisecond of DUT time (the stabilizer's 1 kHz loop) is an
  * estimator tick: an IMU sample (bitcraze/imu.h, commanded by the current velocity setpoint)
  * joins the queue, then one round of Bitcraze's Kalman task runs (bitcraze/kalman_task.h:
- * prediction at 100 Hz, process noise, every queued TDoA update, finalize, externalize). A radio
- * event and a tick at the same time: the tick first. The body counts as flying from the start
- * (the bench's plant hovers from t = 0).
+ * prediction at 100 Hz, process noise, every queued TDoA update, finalize, externalize). An
+ * internal radio event due at a tick runs after it (an injected frame for that time runs before
+ * both, sitl.c's order). The estimator runs with quadIsFlying = false although the bench's plant
+ * hovers from t = 0: in flight kalman_core takes the accelerometer to measure thrust only and
+ * gets lateral acceleration from the attitude the gyro integrates, which a level synthetic IMU
+ * cannot give (measured: afc_converge's position RMSE 0.45 m that way); on the ground it uses the
+ * whole accelerometer, which is what the synthetic IMU provides.
  *
  * The estimate (stateEstimate, stabilizer.roll/pitch/yaw) is the Kalman task's externalised state
  * (fc.posSource = uwb) or the latest ideal sample from the bench (fc.posSource = ideal); it is

@@ -1,11 +1,14 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""Cross-check the SITL's C TDoA engine against the Python reference engine on one emulated stream.
+"""Cross-check Bitcraze's TDoA engine, as cf-sitl runs it, against the Python reference engine on
+one emulated stream.
 
 The emulated world (scenario ``lps_static``, seed 1, 5 s) gives the DUT's receptions. The same
 stream goes line by line ("<rx_ticks40> <now_ms> <frame hex>") into ``build/fw/uwb/uwb-replay``
-(C decoder + engine, firmware/sitl/uwb/) and into ``emulator.tdoa_engine.TdoaEngine``. Both
-implement docs/lps_tdoa3.md §4 with the same deterministic matching rules ("youngest", and
-"random" with its uint8 offset incremented on every call), so they must produce the same
+(the project's TDoA3 decoder and the tag's receive path on Bitcraze's tdoaEngine.c, compiled from
+the pinned crazyflie-firmware: firmware/sitl/uwb/tdoa3_tag.h) and into
+``emulator.tdoa_engine.TdoaEngine`` (written from docs/lps_tdoa3.md §4, the independent oracle).
+Both use the same deterministic matching rules ("youngest", and "random" with its uint8 offset
+incremented on every call), so they must produce the same
 measurements: the same (Ar, An) pairs for the same receptions, in the same order, the same
 distance differences as float32 values (uwb-replay prints them with %.9g, which round-trips a
 float32 exactly), and the same counters. A last test checks how uwb-replay reports bad input.

@@ -4,8 +4,9 @@
 # TDoA engine with its storage, statistics and clock correction, kalman_core with mm_tdoa, the
 # TDoA outlier filter, the estimator's IMU sub-sampler and state supervisor, the IMU low-pass
 # filter, and the few CMSIS-DSP functions kalman_core calls (from the tree's vendor/CMSIS). The
-# sources and include paths are those of the tree's own host build, bindings/setup.py, which also
-# gives the flags (-DUNIT_TEST_MODE: log and param entries compile to nothing).
+# sources and include paths are those of the tree's own host build, bindings/setup.py (plus
+# src/modules/interface/estimator for measurement_t), which also gives the flags
+# (-DUNIT_TEST_MODE: log and param entries compile to nothing).
 #
 # Bitcraze's files are not written for this project's warning set: they compile with BCZ_CFLAGS
 # (the bindings' flags, warnings shown but not errors). The project's files that call them
