@@ -11,7 +11,8 @@ Order (nothing starts before every input is valid):
    params, log blocks;
 4. the loop, one window at a time: ``world.advance`` -> UWB_RX (+ IDEAL_POS) -> ADVANCE -> ACK;
    SETPOINT -> plant, UWB_TX -> ``world.inject_tx``, log samples, truth at 100 Hz, scenario
-   events and fc.missingDrone at ``dut.missing_from_s`` on /events, bench health;
+   events, fc.formationControl = 1 at ``swarm.engage_s`` and fc.missingDrone at
+   ``dut.missing_from_s`` on /events, bench health;
 5. the budgets judged on the recording (``/budgets``), the table printed, the report written.
 
 A DUT that stops answering ends the run with "DUT link lost at t = … s" and a finished, valid
@@ -42,6 +43,7 @@ from hil.budgets.evaluate import BudgetResult, evaluate, record_results
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, Budget, applicable, load_budget_dir
 from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
+from hil.dut.configure import ENGAGE_PARAM
 from hil.dut.registry import live_kind
 from hil.link import capacity
 from hil.link import frames as lf
@@ -219,6 +221,7 @@ class _Loop:
         self.problems: list[str] = []
         self.notes: list[str] = []
         self.t_s = 0.0
+        self._engaged = False
         self._missing_done = sc.dut.missing_from_s is None or not sc.dut.ral
         self._events = list(sc.events)
         self._next_truth = 0.0
@@ -277,6 +280,10 @@ class _Loop:
         while self._events and self._events[0].t_s <= t_s + 1e-9:
             event = self._events.pop(0)
             self.rec.put(self.rec.recorder.event, _ns(event.t_s), "scenario", event_text(sc, event))
+        if not self._engaged and t_s >= sc.swarm.engage_s - 1e-9:  # the law starts when the plant engages
+            self._engaged = True
+            self.dut.set_param(ENGAGE_PARAM, 1)
+            self.rec.put(self.rec.recorder.event, _ns(t_s), "bench", f"{ENGAGE_PARAM} = 1 (engage)")
         if not self._missing_done and sc.dut.missing_from_s is not None and sc.dut.missing_agent is not None \
                 and t_s >= sc.dut.missing_from_s - 1e-9:
             self._missing_done = True

@@ -1,7 +1,12 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Configuring a DUT for a scenario, in one place: HELLO (lockstep on SITL), formation-table upload,
 params (fc.mode, fc.posSource, fc.p2pTxRate, fc.missingTimeout, fc.missingDrone, kalman.initial*,
-kalman.resetEstimation, fc.formationControl), log blocks.
+kalman.resetEstimation, fc.formationControl = 0), log blocks.
+
+The formation law is switched on later, by the runner, when the plant engages (the scenario's
+``swarm.engage_s``, :data:`ENGAGE_PARAM`): as in the thesis's flights, where formation control is
+enabled after take-off, the DUT issues no setpoint while the bench holds it. Writing 0 here also
+stops a law left on by an earlier run of the same DUT.
 
 :func:`configure` works on any DUT offering the param and log primitives of :class:`Configurable`
 (every cflib DUT does); a kind reached some other way implements :meth:`hil.dut.base.Dut.configure`
@@ -19,6 +24,9 @@ from hil.dut.base import Configuration, DutInfo, DutLinkLostError, LogBlocks, Lo
 
 NO_MISSING = 255
 """fc.missingDrone when no drone is declared missing."""
+
+ENGAGE_PARAM = "fc.formationControl"
+"""The param switching the formation law on: 0 at configure time, 1 at the scenario's engage time."""
 
 
 class Configurable(Protocol):
@@ -49,7 +57,7 @@ def scenario_params(scenario: Scenario) -> list[tuple[str, float]]:
         ("kalman.initialY", dut.start[1]),
         ("kalman.initialZ", dut.start[2]),
         ("kalman.resetEstimation", 1),
-        ("fc.formationControl", 1),
+        (ENGAGE_PARAM, 0),
     ]
 
 
@@ -78,4 +86,4 @@ def configure(dut: Configurable, session: Session, scenario: Scenario, table: by
     return done
 
 
-__all__ = ["NO_MISSING", "Configurable", "configure", "scenario_params"]
+__all__ = ["ENGAGE_PARAM", "NO_MISSING", "Configurable", "configure", "scenario_params"]

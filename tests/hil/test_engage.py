@@ -1,0 +1,53 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The formation law starts when the plant engages: configure writes fc.formationControl = 0, the
+runner writes 1 at the scenario's ``swarm.engage_s`` (as in the thesis's flights, formation control
+is enabled after take-off). The DUT then issues no setpoint while the bench holds it, so cf-sitl's
+IMU, driven by its own velocity setpoints, reports no motion the plant does not make."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from emulator.scenario import load_scenario
+from hil.budgets import metrics as m
+from hil.budgets.evaluate import Run
+from hil.dut.configure import ENGAGE_PARAM, scenario_params
+from hil.recording import Recording
+from hil.runner import RunOptions, run_scenario
+
+SCENARIO = "afc_converge"
+RUN_S = 6.0
+"""Past the engage time (2 s) by the span where, with the law on from t = 0, the estimate error of
+cf-sitl peaked at 1.04 m (2-6 s)."""
+LIMIT_M = 0.10
+"""common.position_estimate_rmse's limit (fixtures/budgets/common.toml), over xy."""
+
+
+def test_configure_leaves_the_law_off() -> None:
+    params = dict(scenario_params(load_scenario(SCENARIO, None)))
+    assert params[ENGAGE_PARAM] == 0
+
+
+@pytest.mark.sitl
+def test_no_setpoint_before_engage_and_the_estimate_follows(tmp_path: Path) -> None:
+    engage_s = load_scenario(SCENARIO, None).swarm.engage_s
+    assert 0.0 < engage_s < RUN_S
+    result = run_scenario(SCENARIO, None, RunOptions(record_dir=tmp_path, report=False, duration_s=RUN_S))
+    assert result.failure is None
+    recording = Recording.open(result.path)
+    t_setpoint = recording.setpoints()["t_s"]
+    assert t_setpoint.size > 100
+    assert t_setpoint.min() >= engage_s
+    engaged = [e for e in recording.events() if e.message == f"{ENGAGE_PARAM} = 1 (engage)"]
+    assert [e.t_s for e in engaged] == [pytest.approx(engage_s)]
+
+    run = Run(recording)
+    t_est, est = run.signals("x", "y", "z")
+    t_truth, truth = run.truth()
+    after = t_est >= engage_s
+    error = m.tracking_rmse(t_est[after], np.column_stack(est)[after], t_truth, truth, "xy")
+    assert error.samples > 100
+    assert error.value <= LIMIT_M
