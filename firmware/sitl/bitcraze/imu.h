@@ -26,9 +26,9 @@
  * What it is not: no attitude, tilt or rotation (gyro truth is 0; the plant has none), no
  * vibration, no temperature drift, no bias random walk, no scale or cross-axis error, and the
  * motion is what cf-sitl commanded, not what the plant did (the take-off climb and the
- * position-loop phases are not seen, nor that the plant ignores setpoints before the scenario's
- * engage time while the formation law already issues them: there the IMU reports motion the plant
- * does not make). cf-sitl runs the estimator with quadIsFlying = false (drone.h), so kalman_core
+ * position-loop phases are not seen). The bench switches the formation law on only when its plant
+ * engages (fc.formationControl = 1 at the scenario's engage time, hil/dut/configure.py), so there
+ * is no velocity setpoint, and no modelled motion, while the plant holds the drone. cf-sitl runs the estimator with quadIsFlying = false (drone.h), so kalman_core
  * uses all three accelerometer axes.
  */
 #ifndef SITL_IMU_H
