@@ -48,25 +48,26 @@ sitl-test: $(addprefix $(SITL_OUT)/,$(SITL_TESTS)) $(addprefix $(SITL_OUT)/san/,
 
 sitl-lint: $(SITL_OUT)/cf-sitl $(addprefix $(SITL_OUT)/,$(SITL_TESTS)) $(SITL_ARM_OBJS)
 
-$(SITL_OUT)/cf-sitl: $(SITL_DIR)/main.c $(SITL_DEPS) $(FC_CORE_HOST_LIB) $(BCZ_HOST_LIB)
+$(SITL_OUT)/cf-sitl: $(SITL_DIR)/main.c $(SITL_DEPS) $(FC_CORE_HOST_LIB) $(BCZ_HOST_LIB) | $(BCZ_TREE)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(HOST_CFLAGS) $(SITL_INC) -o $@ $< $(SITL_SRCS) $(FC_CORE_HOST_LIB) $(BCZ_HOST_LIB) -lm
 
-$(addprefix $(SITL_OUT)/,$(SITL_TESTS)): $(SITL_OUT)/%: $(SITL_DIR)/%.c $(SITL_DEPS) $(SITL_TEST_SUPPORT) $(FC_CORE_HOST_LIB) $(BCZ_HOST_LIB)
+$(addprefix $(SITL_OUT)/,$(SITL_TESTS)): $(SITL_OUT)/%: $(SITL_DIR)/%.c $(SITL_DEPS) $(SITL_TEST_SUPPORT) $(FC_CORE_HOST_LIB) $(BCZ_HOST_LIB) | $(BCZ_TREE)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(HOST_CFLAGS) $(SITL_INC) $(SITL_TEST_INC) -o $@ $< $(SITL_SRCS) \
 	  $(SITL_TEST_SUPPORT) $(FC_CORE_HOST_LIB) $(BCZ_HOST_LIB) -lm
 
-$(addprefix $(SITL_OUT)/san/,$(SITL_TESTS)): $(SITL_OUT)/san/%: $(SITL_DIR)/%.c $(SITL_DEPS) $(SITL_TEST_SUPPORT) $(FC_CORE_SAN_LIB) $(BCZ_SAN_LIB)
+$(addprefix $(SITL_OUT)/san/,$(SITL_TESTS)): $(SITL_OUT)/san/%: $(SITL_DIR)/%.c $(SITL_DEPS) $(SITL_TEST_SUPPORT) $(FC_CORE_SAN_LIB) $(BCZ_SAN_LIB) | $(BCZ_TREE)
 	@mkdir -p $(@D)
 	$(HOST_CC) $(SAN_CFLAGS) $(SITL_INC) $(SITL_TEST_INC) -o $@ $< $(SITL_SRCS) \
 	  $(SITL_TEST_SUPPORT) $(FC_CORE_SAN_LIB) $(BCZ_SAN_LIB) -lm
 
-$(SITL_OUT)/fuzz_crtp: $(SITL_DIR)/fuzz/fuzz_crtp.c $(SITL_DEPS) $(FC_CORE_FUZZ_LIB) $(BCZ_FUZZ_LIB)
+$(SITL_OUT)/fuzz_crtp: $(SITL_DIR)/fuzz/fuzz_crtp.c $(SITL_DEPS) $(FC_CORE_FUZZ_LIB) $(BCZ_FUZZ_LIB) | $(BCZ_TREE)
 	@mkdir -p $(@D)
 	$(FUZZ_CC) $(FUZZ_CFLAGS) $(SITL_INC) -o $@ $< $(SITL_SRCS) $(FC_CORE_FUZZ_LIB) $(BCZ_FUZZ_LIB) -lm
 
 # The portable modules (everything but main.c) compile for the Cortex-M4F: no OS dependency.
-$(SITL_ARM_OBJS): $(SITL_OUT)/arm/%.o: $(SITL_DIR)/%.c $(SITL_HDRS) $(SITL_UWB_HDRS) $(BCZ_HDRS) $(FW_LINK_HDRS) $(FC_CORE_HDRS)
+$(SITL_ARM_OBJS): $(SITL_OUT)/arm/%.o: $(SITL_DIR)/%.c $(SITL_HDRS) $(SITL_UWB_HDRS) $(BCZ_HDRS) $(FW_LINK_HDRS) $(FC_CORE_HDRS) \
+                 | $(BCZ_TREE)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(ARM_CFLAGS) $(SITL_INC) -c -o $@ $<

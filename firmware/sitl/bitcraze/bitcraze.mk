@@ -14,8 +14,10 @@
 # headers as system headers (BCZ_INC: the shims of firmware/sitl/bitcraze/shim first).
 #
 # For other parts: BCZ_INC, BCZ_HDRS (the project's glue headers), BCZ_SRCS (the project's glue
-# sources, portable), BCZ_HOST_SRCS (host-only: cfassert.c), and the libraries of Bitcraze's
-# objects BCZ_HOST_LIB, BCZ_SAN_LIB, BCZ_FUZZ_LIB.
+# sources, portable), BCZ_HOST_SRCS (host-only: cfassert.c), the libraries of Bitcraze's
+# objects BCZ_HOST_LIB, BCZ_SAN_LIB, BCZ_FUZZ_LIB, and BCZ_TREE: the order-only prerequisite of
+# every rule compiling with BCZ_INC (the tree's headers), so that a fresh clone of this repository
+# clones (or checks) the firmware tree first.
 
 BCZ_DIR  := firmware/sitl/bitcraze
 BCZ_OUT  := $(FW_BUILD)/bitcraze
@@ -47,8 +49,9 @@ BCZ_CFLAGS := -std=gnu11 -g -fno-strict-aliasing -Wno-address-of-packed-member -
 BCZ_NAMES := $(basename $(notdir $(BCZ_CF_SRCS)))
 
 BCZ_CF_FILES := $(addprefix $(CF_FIRMWARE_DIR)/,$(BCZ_CF_SRCS))
+BCZ_TREE := $(CF_FIRMWARE_STAMP) $(CF_FIRMWARE_CHECK)
 # A fresh clone (CF_FIRMWARE_STAMP) brings the sources.
-$(BCZ_CF_FILES): | $(CF_FIRMWARE_STAMP) $(CF_FIRMWARE_CHECK) ;
+$(BCZ_CF_FILES): | $(BCZ_TREE) ;
 
 # $(call BCZ_OBJECT,<variant dir>,<compiler and flags>,<source relative to the tree>)
 define BCZ_OBJECT

@@ -57,21 +57,21 @@ uwb-lint: $(UWB_ARM_OBJS) $(UWB_TEST_BINS) $(UWB_OUT)/uwb-replay $(UWB_OUT)/make
 
 UWB_DEPS := $(UWB_SRCS) $(BCZ_SRCS) $(BCZ_HOST_SRCS) $(UWB_HDRS)
 
-$(addprefix $(UWB_OUT)/,$(UWB_TESTS)): $(UWB_OUT)/%: $(UWB_DIR)/tests/%.c $(UWB_DEPS) $(UWB_TEST_HDRS) $(BCZ_HOST_LIB)
+$(addprefix $(UWB_OUT)/,$(UWB_TESTS)): $(UWB_OUT)/%: $(UWB_DIR)/tests/%.c $(UWB_DEPS) $(UWB_TEST_HDRS) $(BCZ_HOST_LIB) | $(BCZ_TREE)
 	$(call uwb_link,$(HOST_CC) $(HOST_CFLAGS),$(BCZ_HOST_LIB))
 
-$(addprefix $(UWB_OUT)/san/,$(UWB_TESTS)): $(UWB_OUT)/san/%: $(UWB_DIR)/tests/%.c $(UWB_DEPS) $(UWB_TEST_HDRS) $(BCZ_SAN_LIB)
+$(addprefix $(UWB_OUT)/san/,$(UWB_TESTS)): $(UWB_OUT)/san/%: $(UWB_DIR)/tests/%.c $(UWB_DEPS) $(UWB_TEST_HDRS) $(BCZ_SAN_LIB) | $(BCZ_TREE)
 	$(call uwb_link,$(HOST_CC) $(SAN_CFLAGS),$(BCZ_SAN_LIB))
 
-$(UWB_OUT)/uwb-replay: $(UWB_DIR)/tests/uwb_replay.c $(UWB_DEPS) $(BCZ_HOST_LIB)
+$(UWB_OUT)/uwb-replay: $(UWB_DIR)/tests/uwb_replay.c $(UWB_DEPS) $(BCZ_HOST_LIB) | $(BCZ_TREE)
 	$(call uwb_link,$(HOST_CC) $(HOST_CFLAGS),$(BCZ_HOST_LIB))
 
-$(UWB_OUT)/make_fuzz_seeds: $(UWB_DIR)/fuzz/make_fuzz_seeds.c $(UWB_DEPS) $(UWB_TEST_HDRS) $(BCZ_HOST_LIB)
+$(UWB_OUT)/make_fuzz_seeds: $(UWB_DIR)/fuzz/make_fuzz_seeds.c $(UWB_DEPS) $(UWB_TEST_HDRS) $(BCZ_HOST_LIB) | $(BCZ_TREE)
 	$(call uwb_link,$(HOST_CC) $(HOST_CFLAGS),$(BCZ_HOST_LIB),-I$(UWB_DIR)/tests)
 
-$(UWB_OUT)/fuzz_tdoa3: $(UWB_DIR)/fuzz/fuzz_tdoa3.c $(UWB_DEPS) $(BCZ_FUZZ_LIB)
+$(UWB_OUT)/fuzz_tdoa3: $(UWB_DIR)/fuzz/fuzz_tdoa3.c $(UWB_DEPS) $(BCZ_FUZZ_LIB) | $(BCZ_TREE)
 	$(call uwb_link,$(FUZZ_CC) $(FUZZ_CFLAGS),$(BCZ_FUZZ_LIB))
 
-$(UWB_ARM_OBJS): $(UWB_OUT)/arm/%.o: $(UWB_DIR)/%.c $(UWB_HDRS)
+$(UWB_ARM_OBJS): $(UWB_OUT)/arm/%.o: $(UWB_DIR)/%.c $(UWB_HDRS) | $(BCZ_TREE)
 	@mkdir -p $(@D)
 	$(ARM_CC) $(ARM_CFLAGS) $(UWB_INC) -c -o $@ $<
