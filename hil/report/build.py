@@ -2,7 +2,8 @@
 """``build_report(recording, out_dir)``: the figures and the markdown report of one recording.
 
 Writes ``trajectories.png``, ``rse.png``, ``rates.png`` (when the DUT logged its rates) and
-``report.md`` (provenance, the RMSE per drone and interval, the budget table re-evaluated with the
+``report.md`` (provenance, how the run ended with its ERROR events, the RMSE per drone and interval,
+the budget table re-evaluated with the
 current budgets, and the results recorded during the run, if any). Leaders/followers and the anchors
 come from the scenario file attached to the recording (its formation and anchor layout fixtures);
 without them the report still has every number, only ungrouped and without anchors.
@@ -22,9 +23,9 @@ from emulator.device import DeviceId
 from emulator.errors import FixtureError
 from emulator.formation import load_formation
 from emulator.types import FloatArray
-from hil.budgets.evaluate import SIGNALS, BudgetResult, MissingDataError, Run, evaluate
+from hil.budgets.evaluate import SIGNALS, BudgetResult, MissingDataError, Run, budgets_for, evaluate
 from hil.budgets.metrics import as_xyz, in_window, rse
-from hil.budgets.spec import DEFAULT_BUDGET_DIR, load_budget_dir
+from hil.budgets.spec import DEFAULT_BUDGET_DIR
 from hil.budgets.table import format_value
 from hil.recording.reader import Recording, RecordingError
 from hil.report import plots, tables
@@ -103,7 +104,8 @@ def _content(run: Run, layout: Layout, axes: str, columns: Sequence[tables.Inter
         target = targets.get(agent)
         keep = in_window(t, settled.from_s, settled.to_s)
         content.tracks.append(plots.Track(label, xyz[:, :2], xyz[keep, :2],
-                                          None if target is None else (float(target[0]), float(target[1]))))
+                                          None if target is None else (float(target[0]), float(target[1])),
+                                          t[keep]))
         if target is not None:
             group = layout.roles.get(DeviceId.parse(agent).id, "Drones")
             content.rows.append(tables.formation_row(label, group, t, xyz, target, axes, columns))
@@ -115,7 +117,7 @@ def _content(run: Run, layout: Layout, axes: str, columns: Sequence[tables.Inter
         content.rows.append(tables.estimate_row(f"{dut} (DUT) estimate vs truth", t_est, est, t_truth, truth,
                                                 axes, columns))
         keep = in_window(t_est, settled.from_s, settled.to_s)
-        content.estimate = plots.Track(f"{dut} estimate", est[:, :2], est[keep, :2], None)
+        content.estimate = plots.Track(f"{dut} estimate", est[:, :2], est[keep, :2], None, t_est[keep])
     return content
 
 
@@ -125,7 +127,7 @@ def build_report(recording_path: str | Path, out_dir: str | Path,
     recording = Recording.open(recording_path)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    results = evaluate(recording, load_budget_dir(budget_dir))
+    results = evaluate(recording, budgets_for(recording, budget_dir))
     layout = scenario_layout(recording)
     planar = layout.d == 2 or any(np.isnan(t[2]) for t in _targets(recording).values())
     axes = "xy" if planar else "xyz"
@@ -134,7 +136,8 @@ def build_report(recording_path: str | Path, out_dir: str | Path,
     title = f"{recording.provenance['scenario']} / {recording.provenance['variant']}"
     written = [
         plots.plot_trajectories(out / "trajectories.png", content.tracks, content.estimate, layout.anchors,
-                                f"{title}: x-y trajectories\n95 % ellipses over {columns[-1].label}"),
+                                f"{title}: x-y trajectories\n95 % ellipses of the stationary parts of "
+                                f"{columns[-1].label}"),
         plots.plot_series(out / "rse.png", content.rse, "RSE (m)", f"{title}: RSE against A p + b",
                           (plots.EXPECTED_ERROR_M, "10 cm")),
     ]
@@ -157,6 +160,9 @@ def _markdown(recording: Recording, title: str, axes: str, rows: Sequence[tables
         f"# HIL report: {title}",
         "",
         tables.provenance_markdown(recording.provenance),
+        "",
+        f"**{recording.completion.describe()}**",
+        *(f"- {e.level} at t = {e.t_s:.3f} s ({e.name}): {e.message}" for e in recording.completion.errors),
         "",
         *(f"![{Path(name).stem}]({name})" for name in images),
         "",
