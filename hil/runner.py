@@ -11,7 +11,7 @@ Order (nothing starts before every input is valid):
    params, log blocks;
 4. the loop, one window at a time: ``world.advance`` -> UWB_RX (+ IDEAL_POS) -> ADVANCE -> ACK;
    SETPOINT -> plant, UWB_TX -> ``world.inject_tx``, log samples, truth at 100 Hz, scenario
-   events, fc.formationControl = 1 at ``swarm.engage_s`` and fc.missingDrone at
+   events, fc.formationControl = 1 when the plant engages and fc.missingDrone at
    ``dut.missing_from_s`` on /events, bench health;
 5. the budgets judged on the recording (``/budgets``), the table printed, the report written.
 
@@ -57,7 +57,7 @@ from hil.budgets.spec import (
 )
 from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
-from hil.dut.configure import ENGAGE_PARAM
+from hil.dut.configure import ENGAGE_PARAM, law_on_s
 from hil.dut.registry import live_kind
 from hil.link import capacity
 from hil.link import frames as lf
@@ -266,7 +266,8 @@ class _Loop:
         self.problems: list[str] = []
         self.notes: list[str] = []
         self.t_s = 0.0
-        self._engaged = False
+        self._law_on_s = law_on_s(sc)
+        self._law_pending = self._law_on_s > 0.0
         self._missing_done = sc.dut.missing_from_s is None or not sc.dut.ral
         self._events = list(sc.events)
         self._next_truth = 0.0
@@ -325,8 +326,8 @@ class _Loop:
         while self._events and self._events[0].t_s <= t_s + 1e-9:
             event = self._events.pop(0)
             self.rec.put(self.rec.recorder.event, _ns(event.t_s), "scenario", event_text(sc, event))
-        if not self._engaged and t_s >= sc.swarm.engage_s - 1e-9:  # the law starts when the plant engages
-            self._engaged = True
+        if self._law_pending and t_s >= self._law_on_s - 1e-9:  # the law starts when the plant engages
+            self._law_pending = False
             self.dut.set_param(ENGAGE_PARAM, 1)
             self.rec.put(self.rec.recorder.event, _ns(t_s), "bench", f"{ENGAGE_PARAM} = 1 (engage)")
         if not self._missing_done and sc.dut.missing_from_s is not None and sc.dut.missing_agent is not None \

@@ -1,12 +1,13 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Configuring a DUT for a scenario, in one place: HELLO (lockstep on SITL), formation-table upload,
 params (fc.mode, fc.posSource, fc.p2pTxRate, fc.missingTimeout, fc.missingDrone, kalman.initial*,
-kalman.resetEstimation, fc.formationControl = 0), log blocks.
+kalman.resetEstimation, fc.formationControl), log blocks.
 
-The formation law is switched on later, by the runner, when the plant engages (the scenario's
-``swarm.engage_s``, :data:`ENGAGE_PARAM`): as in the thesis's flights, where formation control is
-enabled after take-off, the DUT issues no setpoint while the bench holds it. Writing 0 here also
-stops a law left on by an earlier run of the same DUT.
+The formation law (:data:`ENGAGE_PARAM`) is switched on at :func:`law_on_s`: by the runner when
+the plant engages (the scenario's ``swarm.engage_s``) as in the thesis's flights, where formation
+control is enabled after take-off, so the DUT issues no setpoint while the bench holds it; here,
+at configure time, when the plant never engages within the run. Writing 0 otherwise also stops a
+law left on by an earlier run of the same DUT.
 
 :func:`configure` works on any DUT offering the param and log primitives of :class:`Configurable`
 (every cflib DUT does); a kind reached some other way implements :meth:`hil.dut.base.Dut.configure`
@@ -26,7 +27,7 @@ NO_MISSING = 255
 """fc.missingDrone when no drone is declared missing."""
 
 ENGAGE_PARAM = "fc.formationControl"
-"""The param switching the formation law on: 0 at configure time, 1 at the scenario's engage time."""
+"""The param switching the formation law on (1) or off (0)."""
 
 
 class Configurable(Protocol):
@@ -43,6 +44,15 @@ class Configurable(Protocol):
                   callback: LogCallback) -> None: ...
 
 
+def law_on_s(scenario: Scenario) -> float:
+    """When the bench switches the DUT's formation law on: when the plant engages (``swarm.engage_s``,
+    the take-off hold over), or at 0 (configure time) when the plant never engages within the run:
+    the DUT is then held in place throughout and its law runs there (rates_p2p_vs_hybrid profiles
+    its control rate)."""
+    engage_s = scenario.swarm.engage_s
+    return engage_s if engage_s < scenario.duration_s else 0.0
+
+
 def scenario_params(scenario: Scenario) -> list[tuple[str, float]]:
     """The firmware params a run of ``scenario`` starts with, in the order they are written."""
     dut = scenario.dut
@@ -57,7 +67,7 @@ def scenario_params(scenario: Scenario) -> list[tuple[str, float]]:
         ("kalman.initialY", dut.start[1]),
         ("kalman.initialZ", dut.start[2]),
         ("kalman.resetEstimation", 1),
-        (ENGAGE_PARAM, 0),
+        (ENGAGE_PARAM, 0 if law_on_s(scenario) > 0.0 else 1),
     ]
 
 
@@ -86,4 +96,4 @@ def configure(dut: Configurable, session: Session, scenario: Scenario, table: by
     return done
 
 
-__all__ = ["ENGAGE_PARAM", "NO_MISSING", "Configurable", "configure", "scenario_params"]
+__all__ = ["ENGAGE_PARAM", "NO_MISSING", "Configurable", "configure", "law_on_s", "scenario_params"]

@@ -2,7 +2,9 @@
 """The formation law starts when the plant engages: configure writes fc.formationControl = 0, the
 runner writes 1 at the scenario's ``swarm.engage_s`` (as in the thesis's flights, formation control
 is enabled after take-off). The DUT then issues no setpoint while the bench holds it, so cf-sitl's
-IMU, driven by its own velocity setpoints, reports no motion the plant does not make."""
+IMU, driven by its own velocity setpoints, reports no motion the plant does not make. A scenario
+whose plant never engages (rates_p2p_vs_hybrid: the DUT held in place, its law profiled) has the
+law on from configure time."""
 
 from __future__ import annotations
 
@@ -14,7 +16,7 @@ import pytest
 from emulator.scenario import load_scenario
 from hil.budgets import metrics as m
 from hil.budgets.evaluate import Run
-from hil.dut.configure import ENGAGE_PARAM, scenario_params
+from hil.dut.configure import ENGAGE_PARAM, law_on_s, scenario_params
 from hil.recording import Recording
 from hil.runner import RunOptions, run_scenario
 
@@ -26,9 +28,14 @@ LIMIT_M = 0.10
 """common.position_estimate_rmse's limit (fixtures/budgets/common.toml), over xy."""
 
 
-def test_configure_leaves_the_law_off() -> None:
-    params = dict(scenario_params(load_scenario(SCENARIO, None)))
-    assert params[ENGAGE_PARAM] == 0
+def test_configure_leaves_the_law_off_until_the_plant_engages() -> None:
+    flight = load_scenario(SCENARIO, None)
+    assert law_on_s(flight) == flight.swarm.engage_s == 2.0
+    assert dict(scenario_params(flight))[ENGAGE_PARAM] == 0
+    held = load_scenario("rates_p2p_vs_hybrid", "n4_p2p")
+    assert held.swarm.engage_s > held.duration_s
+    assert law_on_s(held) == 0.0
+    assert dict(scenario_params(held))[ENGAGE_PARAM] == 1
 
 
 @pytest.mark.sitl
