@@ -63,7 +63,7 @@ class PacketLink(ABC):
     :meth:`wait_for` (bounded by a timeout, never a sleep). Subclasses implement
     :meth:`send_packets`."""
 
-    def __init__(self) -> None:
+    def __init__(self, compact: bool) -> None:
         self._sender = lf.Sender()
         self._reassembler = lf.Reassembler(lf.UP)
         self._cond = threading.Condition()
@@ -71,10 +71,17 @@ class PacketLink(ABC):
         """Everything received (messages and local reassembly errors), in arrival order."""
         self.now_us: int | None = None
         """DUT time of the latest HELLO_ACK or ACK received through :meth:`hello` / :meth:`advance`."""
+        self.compact_wanted = compact
+        """Ask for link-frame version 3 (Cap.COMPACT) in HELLO (LINK_FRAMES.md §3.2)."""
+        self._dut_dropped_refs = False
+        """Set by the receive thread on an ERROR, read by the sending one (version 3 only)."""
 
     def received(self, packet: bytes) -> None:
         """One packet from the DUT (called by the transport's receiving thread)."""
-        self.append(self._reassembler.feed(packet))
+        out = self._reassembler.feed(packet)
+        if any(isinstance(ev, lf.ErrorReport) for ev in out):
+            self._dut_dropped_refs = True  # the DUT empties its references on an error (LINK_FRAMES.md §3.2)
+        self.append(out)
 
     def append(self, events: Sequence[lf.Message | lf.RxError]) -> None:
         """Events the transport found itself (its own framing errors), in arrival order."""
@@ -91,7 +98,11 @@ class PacketLink(ABC):
         return self._sender.packets(msg)
 
     def uwb_rx_packets(self, frame: bytes, rx_ticks: int, dt_us: int) -> list[bytes]:
-        """``packets(UwbRx(frame, rx_ticks, dt_us))``, without building the message (the bench's hot path)."""
+        """``packets(UwbRx(frame, rx_ticks, dt_us))``, without building the message (the bench's hot path).
+        After an ERROR from the DUT the next frame of each anchor goes in full (version 3)."""
+        if self._dut_dropped_refs:
+            self._dut_dropped_refs = False
+            self._sender.forget()
         return self._sender.uwb_rx(frame, rx_ticks, dt_us)
 
     def send(self, msg: lf.Down) -> None:
@@ -125,10 +136,18 @@ class PacketLink(ABC):
 
     def hello(self, caps: int = 0, lockstep: bool = False, timeout: float = 10.0) -> lf.HelloAck:
         at = self.mark()
-        self.send(lf.Hello(caps=caps, lockstep=lockstep))
+        want = caps | (int(lf.Cap.COMPACT) if self.compact_wanted else 0)
+        self._sender.compact = False
+        self.send(lf.Hello(caps=want, lockstep=lockstep))
         ack = self.wait_for(lf.HelloAck, at, timeout)
         self.now_us = ack.now_us
+        self._sender.compact = bool(want & ack.caps & lf.Cap.COMPACT)
         return ack
+
+    @property
+    def compact(self) -> bool:
+        """Version 3 in use: both sides announced Cap.COMPACT in the latest HELLO / HELLO_ACK."""
+        return self._sender.compact
 
     def advance(self, t_us: int, timeout: float = 10.0) -> lf.Ack:
         """ADVANCE and its ACK; every DUT frame and log packet up to t arrived before it."""

@@ -71,8 +71,11 @@ class RttLink(PacketLink):
     """A :class:`~hil.link.port.FrameLink` over a TCP connection to OpenOCD's RTT server (or
     anything serving an RTT channel the same way)."""
 
-    def __init__(self, host: str, port: int, timeout: float = CONNECT_TIMEOUT_S) -> None:
-        super().__init__()
+    def __init__(self, host: str, port: int, timeout: float = CONNECT_TIMEOUT_S,
+                 compact: bool = True) -> None:
+        """``compact``: ask for link-frame version 3 in HELLO, as on every link but UDP (the link
+        budget counts the RTT link's need in version 3, hil.link.capacity.link_version)."""
+        super().__init__(compact)
         self.address = f"{host}:{port}"
         self._sock = socket.create_connection((host, port), timeout=timeout)
         self._sock.settimeout(None)
