@@ -8,6 +8,7 @@
 #define UWB_RX_HEADER 11u   /* type, seq, body_len, rx_ticks u40, dt_us u24 */
 #define UWB_TX_HEADER 13u   /* type, seq, body_len, tx_ticks u40, t_us u40 */
 #define TABLE_HEADER 4u     /* type, seq, total_len u16 */
+#define PLANT_HEADER 3u     /* type, seq, body_len */
 #define ELIDED_BODY_MAX (LINK_FRAME_MAX - LINK_MAC_HEADER_LEN + 1u)
 
 enum { LEN_HELLO = 6, LEN_ADVANCE = 10, LEN_IDEAL_POS = 29 };
@@ -334,6 +335,30 @@ static void add_err(link_rx_result_t *res, uint8_t code, uint8_t type, uint8_t e
   }
 }
 
+/* A two's-complement field of n bytes. */
+static int32_t get_signed(const uint8_t *p, unsigned n)
+{
+  uint32_t v = (uint32_t)link_le_get(p, n);
+  uint32_t sign = 1u << (8u * n - 1u);
+  return (int32_t)(v ^ sign) - (int32_t)sign;
+}
+
+/* PLANT_STATE body (§4): dt_us u24, pos i24 x3, vel i16 x3, acc i16 x3, q i16 x4, omega i16 x3. */
+static void decode_plant(const uint8_t *b, link_msg_t *m)
+{
+  m->kind = LINK_MSG_PLANT_STATE;
+  m->dt_us = (uint32_t)link_le_get(b, 3);
+  for (unsigned k = 0; k < 3; k++) {
+    m->pos[k] = (float)get_signed(&b[3 + 3 * k], 3) * LINK_PLANT_POS_UNIT;
+    m->vel[k] = (float)get_signed(&b[12 + 2 * k], 2) * LINK_PLANT_VEL_UNIT;
+    m->acc[k] = (float)get_signed(&b[18 + 2 * k], 2) * LINK_PLANT_ACC_UNIT;
+    m->omega[k] = (float)get_signed(&b[32 + 2 * k], 2) * LINK_PLANT_OMEGA_UNIT;
+  }
+  for (unsigned k = 0; k < 4; k++) {
+    m->q[k] = (float)get_signed(&b[24 + 2 * k], 2) * LINK_PLANT_Q_UNIT;
+  }
+}
+
 static bool is_uwb_start(uint8_t type)
 {
   return type >= LINK_T_UWB_RX && type <= LINK_T_UWB_RX + LINK_FORM_TDOA3;
@@ -351,6 +376,8 @@ static void finish(link_rx_t *rx, uint8_t expected, uint8_t seq, link_rx_result_
     m->kind = LINK_MSG_TABLE;
     m->data = rx->body;
     m->len = rx->total;
+  } else if (type == LINK_T_PLANT_STATE) {
+    decode_plant(rx->body, m);
   } else if (type == LINK_T_UWB_RX_DELTA) {
     uint8_t code = delta_rebuild(rx, &m->len, &m->rx_ticks, &m->dt_us);
     if (code != 0) {
@@ -383,6 +410,15 @@ static bool start_message(link_rx_t *rx, const uint8_t *pkt, size_t len)
     header = TABLE_HEADER;
     total = (size_t)link_le_get(&pkt[2], 2);
     if (total == 0 || total > LINK_TABLE_MAX) {
+      return false;
+    }
+  } else if (type == LINK_T_PLANT_STATE) {
+    if (len < PLANT_HEADER) {
+      return false;
+    }
+    header = PLANT_HEADER;
+    total = pkt[2];
+    if (total != LINK_PLANT_BODY) {
       return false;
     }
   } else if (type == LINK_T_UWB_RX_DELTA) {
@@ -505,7 +541,8 @@ static void feed(link_rx_t *rx, const uint8_t *pkt, size_t len, link_rx_result_t
     }
     return;
   }
-  bool start = is_uwb_start(type) || type == LINK_T_TABLE || type == LINK_T_UWB_RX_DELTA;
+  bool start = is_uwb_start(type) || type == LINK_T_TABLE || type == LINK_T_UWB_RX_DELTA ||
+               type == LINK_T_PLANT_STATE;
   bool single = type == LINK_T_ADVANCE || type == LINK_T_IDEAL_POS;
   if (!start && !single) {
     add_err(res, type == LINK_T_HELLO ? LINK_E_MALFORMED : LINK_E_UNKNOWN_TYPE, type, expected, seq);

@@ -25,11 +25,19 @@
 #define LINK_VERSION_COMPACT 3u  /* version 2 + UWB_RX_DELTA (§3.2), announced by LINK_CAP_COMPACT */
 #define LINK_REF_SLOTS 8u        /* references kept: anchor id's slot is id % LINK_REF_SLOTS */
 #define LINK_DELTA_ENTRIES_MAX 15u
+#define LINK_PLANT_BODY 38u      /* PLANT_STATE body bytes (§4) */
+/* PLANT_STATE fixed-point units (§4): the decoded value is the integer times the unit. */
+#define LINK_PLANT_POS_UNIT 1e-3f            /* m (i24) */
+#define LINK_PLANT_VEL_UNIT 1e-3f            /* m/s (i16) */
+#define LINK_PLANT_ACC_UNIT 2e-3f            /* m/s^2 (i16) */
+#define LINK_PLANT_Q_UNIT (1.0f / 32767.0f)  /* quaternion component (i16) */
+#define LINK_PLANT_OMEGA_UNIT 1e-3f          /* rad/s (i16) */
 
 enum {
   LINK_T_HELLO = 0x01,
   LINK_T_ADVANCE = 0x02,
   LINK_T_IDEAL_POS = 0x03,
+  LINK_T_PLANT_STATE = 0x04,
   LINK_T_UWB_RX = 0x10,  /* + form */
   LINK_T_UWB_RX_DELTA = 0x14,
   LINK_T_TABLE = 0x20,
@@ -69,6 +77,7 @@ enum {
   LINK_CAP_TX_MIRROR = 1u << 4,
   LINK_CAP_SETPOINT = 1u << 5,
   LINK_CAP_COMPACT = 1u << 6,
+  LINK_CAP_PLANT_STATE = 1u << 7,
 };
 
 #define LINK_HELLO_FLAG_LOCKSTEP 0x01u
@@ -92,6 +101,7 @@ typedef enum {
   LINK_MSG_IDEAL_POS,
   LINK_MSG_UWB,
   LINK_MSG_TABLE,
+  LINK_MSG_PLANT_STATE,
 } link_msg_kind_t;
 
 typedef struct {
@@ -100,9 +110,12 @@ typedef struct {
   uint8_t version, flags;      /* HELLO */
   uint16_t caps;               /* HELLO */
   uint64_t t_us;               /* ADVANCE */
-  uint32_t dt_us;              /* UWB, IDEAL_POS: time after the window base */
+  uint32_t dt_us;              /* UWB, IDEAL_POS, PLANT_STATE: time after the window base */
   uint64_t rx_ticks;           /* UWB: 40-bit DW1000 RX stamp */
-  float pos[3], vel[3];        /* IDEAL_POS */
+  float pos[3], vel[3];        /* IDEAL_POS, PLANT_STATE (m, m/s, world) */
+  float acc[3];                /* PLANT_STATE: world acceleration without gravity, m/s^2 */
+  float q[4];                  /* PLANT_STATE: body-to-world quaternion w x y z (as sent) */
+  float omega[3];              /* PLANT_STATE: body angular rate, rad/s */
   const uint8_t *data;         /* UWB: the rebuilt frame; TABLE: the blob (valid until the next feed) */
   size_t len;
 } link_msg_t;

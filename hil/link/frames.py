@@ -16,6 +16,7 @@ below refer to it; ``firmware/link/linkframe.c`` is the DUT half).
 from __future__ import annotations
 
 import enum
+import math
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -58,6 +59,20 @@ KEY_INTERVAL = 16
 """A compact sender sends every 16th frame of a slot in full (a key frame), so that a DUT which
 lost its reference recovers within 16 frames of that anchor even if the bench never reads its ERROR."""
 DELTA_ENTRIES_MAX = 15
+PLANT_HEADER = 3
+"""PLANT_STATE start: type, seq, body_len."""
+PLANT_BODY = 38
+"""PLANT_STATE body bytes (§4): dt_us u24, pos i24 x 3, vel, acc, q (4), omega i16 x 3."""
+PLANT_POS_UNIT = 1e-3
+"""m per count of a PLANT_STATE position (i24: +-8388 m)."""
+PLANT_VEL_UNIT = 1e-3
+"""m/s per count (i16: +-32.8 m/s)."""
+PLANT_ACC_UNIT = 2e-3
+"""m/s^2 per count (i16: +-65.5 m/s^2, 6.7 g)."""
+PLANT_Q_UNIT = 1.0 / 32767.0
+"""Per count of a quaternion component (i16)."""
+PLANT_OMEGA_UNIT = 1e-3
+"""rad/s per count (i16: +-32.8 rad/s, 1877 deg/s)."""
 
 
 class T(enum.IntEnum):
@@ -66,6 +81,7 @@ class T(enum.IntEnum):
     HELLO = 0x01
     ADVANCE = 0x02
     IDEAL_POS = 0x03
+    PLANT_STATE = 0x04
     UWB_RX = 0x10
     UWB_RX_DELTA = 0x14
     TABLE = 0x20
@@ -115,6 +131,8 @@ class Cap(enum.IntFlag):
     SETPOINT = 1 << 5
     COMPACT = 1 << 6
     """Link-frame version 3: the DUT rebuilds UWB_RX_DELTA (§3.2)."""
+    PLANT_STATE = 1 << 7
+    """The DUT synthesises its IMU from PLANT_STATE frames (§4)."""
 
 
 class SetpointKind(enum.IntEnum):
@@ -142,6 +160,22 @@ class IdealPos:
     dt_us: int
     pos: Vec3
     vel: Vec3
+
+
+@dataclass(frozen=True, slots=True)
+class PlantState:
+    """The DUT's true body state at window base + dt_us (``hil.plant.BodyState``'s fields), sent in
+    fixed point (§4): what the DUT synthesises its IMU from."""
+
+    dt_us: int
+    pos: Vec3
+    vel: Vec3
+    acc: Vec3
+    """World acceleration without gravity, m/s^2."""
+    q: tuple[float, float, float, float]
+    """Body-to-world rotation, w x y z."""
+    omega: Vec3
+    """Body angular rate, rad/s."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -219,7 +253,7 @@ class UwbTx:
     t_us: int
 
 
-Down = Hello | Advance | IdealPos | UwbRx | Table
+Down = Hello | Advance | IdealPos | PlantState | UwbRx | Table
 Up = HelloAck | Ack | TableResult | ErrorReport | Setpoint | UwbTx
 Message = Down | Up
 
@@ -261,6 +295,46 @@ def _vec(values: Sequence[float], field: str) -> Vec3:
 # --- MAC header elision (§3.1) -------------------------------------------------------------------
 
 _P2P_TEMPLATE = MacHeader(0, 0, 0, 0, cf_address(0)).encode()
+
+
+def _fixed(values: Sequence[float], unit: float, nbytes: int, field: str) -> bytes:
+    """Finite values as nbytes two's-complement counts of ``unit`` each, rounded to nearest and
+    clamped to the field's range (a sensor saturates; the frame never wraps)."""
+    top = (1 << (8 * nbytes - 1)) - 1
+    out = b""
+    for v in values:
+        if not math.isfinite(v):
+            raise ValueError(f"{field}: non-finite value {v}")
+        count = min(max(round(v / unit), -top - 1), top)
+        out += (count & ((1 << (8 * nbytes)) - 1)).to_bytes(nbytes, "little")
+    return out
+
+
+def _from_fixed(data: bytes, unit: float, nbytes: int, count: int) -> tuple[float, ...]:
+    return tuple(int.from_bytes(data[k * nbytes:(k + 1) * nbytes], "little", signed=True) * unit
+                 for k in range(count))
+
+
+def plant_body(msg: PlantState) -> bytes:
+    """The 38-byte PLANT_STATE body (§4)."""
+    if len(msg.q) != 4:
+        raise ValueError(f"plant.q: must be 4 numbers, got {len(msg.q)}")
+    return (_le(_uint(msg.dt_us, 24, "plant.dt_us"), 3) + _fixed(_vec(msg.pos, "plant.pos"), PLANT_POS_UNIT, 3, "plant.pos")
+            + _fixed(_vec(msg.vel, "plant.vel"), PLANT_VEL_UNIT, 2, "plant.vel")
+            + _fixed(_vec(msg.acc, "plant.acc"), PLANT_ACC_UNIT, 2, "plant.acc")
+            + _fixed(msg.q, PLANT_Q_UNIT, 2, "plant.q")
+            + _fixed(_vec(msg.omega, "plant.omega"), PLANT_OMEGA_UNIT, 2, "plant.omega"))
+
+
+def plant_state(body: bytes) -> PlantState:
+    """Decodes a PLANT_STATE body (the values the DUT sees, quantised)."""
+    pos = _from_fixed(body[3:12], PLANT_POS_UNIT, 3, 3)
+    vel = _from_fixed(body[12:18], PLANT_VEL_UNIT, 2, 3)
+    acc = _from_fixed(body[18:24], PLANT_ACC_UNIT, 2, 3)
+    q = _from_fixed(body[24:32], PLANT_Q_UNIT, 2, 4)
+    omega = _from_fixed(body[32:38], PLANT_OMEGA_UNIT, 2, 3)
+    return PlantState(int.from_bytes(body[0:3], "little"), (pos[0], pos[1], pos[2]), (vel[0], vel[1], vel[2]),
+                      (acc[0], acc[1], acc[2]), (q[0], q[1], q[2], q[3]), (omega[0], omega[1], omega[2]))
 
 
 def _header_matches(frame: bytes, template: bytes) -> bool:
@@ -534,6 +608,8 @@ def _encode_down(msg: Down) -> Encoded:
         case IdealPos(dt_us, pos, vel):
             state = struct.pack("<3f3f", *_vec(pos, "ideal.pos"), *_vec(vel, "ideal.vel"))
             return bytes([T.IDEAL_POS, 0]) + _le(_uint(dt_us, 24, "ideal.dt_us"), 3) + state, b""
+        case PlantState():
+            return bytes([T.PLANT_STATE, 0, PLANT_BODY]), plant_body(msg)
         case UwbRx(frame, rx_ticks, dt_us):
             return _uwb_rx(frame, rx_ticks, dt_us)
         case Table(blob):
@@ -566,7 +642,7 @@ def _encode_up(msg: Up) -> Encoded:
 
 
 def _encode_unnumbered(msg: Message) -> Encoded:
-    if isinstance(msg, Hello | Advance | IdealPos | UwbRx | Table):
+    if isinstance(msg, Hello | Advance | IdealPos | PlantState | UwbRx | Table):
         return _encode_down(msg)
     if isinstance(msg, HelloAck | Ack | TableResult | ErrorReport | Setpoint | UwbTx):
         return _encode_up(msg)
@@ -730,7 +806,7 @@ class Reassembler:
         if t == T.CONT:
             return self._cont(out, packet, expected)
         base = _UWB_BASE[self.direction]
-        down_start = t in (T.TABLE, T.UWB_RX_DELTA) and self.direction == DOWN
+        down_start = t in (T.TABLE, T.UWB_RX_DELTA, T.PLANT_STATE) and self.direction == DOWN
         is_start = base <= t <= base + Form.TDOA3 or down_start
         if not is_start and t not in singles:
             self._error(out, ErrorCode.UNKNOWN_TYPE, t, expected, seq)
@@ -764,6 +840,10 @@ class Reassembler:
             header = DELTA_HEADER
             total = p[2] if len(p) >= header else 0
             ok = total >= DELTA_BODY_MIN
+        elif t == T.PLANT_STATE:
+            header = PLANT_HEADER
+            total = p[2] if len(p) >= header else 0
+            ok = total == PLANT_BODY
         else:
             header = UWB_RX_HEADER if self.direction == DOWN else UWB_TX_HEADER
             total = p[2] if len(p) >= header else 0
@@ -794,6 +874,8 @@ class Reassembler:
         h, body = part.start, bytes(part.body)
         if h[0] == T.TABLE:
             return self._deliver(out, Table(body))
+        if h[0] == T.PLANT_STATE:
+            return self._deliver(out, plant_state(body))
         if h[0] == T.UWB_RX_DELTA:
             try:
                 frame, stamp, dt_us = delta_rebuild(body, self._refs.get(body[0] % REF_SLOTS))

@@ -262,3 +262,51 @@ def test_faults_never_produce_a_wrong_frame(frames: list[bytes], seq: int, drop:
     assert codes(out)
     clean = lf.Reassembler(lf.DOWN)
     assert [e.frame for e in feed_all(clean, hello + packets) if isinstance(e, lf.UwbRx)] == frames
+
+
+PLANT_VECTOR = lf.PlantState(2500, (1.25, -2.5, 0.75), (0.5, -0.25, 0.0), (0.2, -0.1, 0.05),
+                             (0.9990482, 0.0, 0.0436194, 0.0), (0.01, -0.02, 0.5))
+"""§8 vector 12: the body 1.25 m, -2.5 m, 0.75 m up, pitched 5 degrees, turning at 0.5 rad/s."""
+PLANT_PACKETS = ["04 09 26 c4 09 00 e2 04 00 3c f6 ff ee 02 00 f4 01 06 ff 00 00 64 00 ce ff 19 00 e0 7f 00",
+                 "7f 0a 00 95 05 00 00 0a 00 ec ff f4 01"]
+
+
+def test_plant_state_golden_vector() -> None:
+    """Encodes to §8 vector 12; decodes to the quantised values (within half a unit of what was sent),
+    which encode to the same bytes; the vector is written in the specification."""
+    want = [bytes.fromhex(p) for p in PLANT_PACKETS]
+    assert lf.encode(PLANT_VECTOR, 9) == want
+    r = lf.Reassembler(lf.DOWN)
+    assert r.feed(want[0]) == []
+    [got] = r.feed(want[1])
+    assert isinstance(got, lf.PlantState) and got.dt_us == 2500
+    units = ((got.pos, PLANT_VECTOR.pos, lf.PLANT_POS_UNIT), (got.vel, PLANT_VECTOR.vel, lf.PLANT_VEL_UNIT),
+             (got.acc, PLANT_VECTOR.acc, lf.PLANT_ACC_UNIT), (got.q, PLANT_VECTOR.q, lf.PLANT_Q_UNIT),
+             (got.omega, PLANT_VECTOR.omega, lf.PLANT_OMEGA_UNIT))
+    for decoded, sent, unit in units:
+        assert all(abs(a - b) <= unit / 2 + 1e-12 for a, b in zip(decoded, sent, strict=True))
+    assert lf.encode(got, 9) == want
+    spec = SPEC.read_text(encoding="utf-8")
+    section = spec[spec.index("## 8. Golden vectors"):]
+    assert all(f"`{p}`" in section for p in PLANT_PACKETS)
+
+
+def test_plant_state_saturates_and_refuses() -> None:
+    """Out-of-range values clamp to the field's range (never wrap); non-finite ones name the field;
+    a body length other than 38 is MALFORMED."""
+    big = lf.PlantState(0, (1e5, -1e5, 0.0), (100.0, 0.0, 0.0), (-200.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0),
+                        (0.0, 0.0, 99.0))
+    r = lf.Reassembler(lf.DOWN)
+    [got] = [ev for p in lf.encode(big, 0) for ev in r.feed(p)]
+    assert isinstance(got, lf.PlantState)
+    assert got.pos[0] == pytest.approx(8388.607) and got.pos[1] == pytest.approx(-8388.608)
+    assert got.vel[0] == pytest.approx(32.767) and got.acc[0] == pytest.approx(-65.536)
+    assert got.omega[2] == pytest.approx(32.767)
+    with pytest.raises(ValueError, match=r"plant\.acc"):
+        lf.encode(lf.PlantState(0, (0, 0, 0), (0, 0, 0), (0, float("nan"), 0), (1, 0, 0, 0), (0, 0, 0)), 0)
+    with pytest.raises(ValueError, match=r"plant\.dt_us"):
+        lf.encode(lf.PlantState(1 << 24, (0, 0, 0), (0, 0, 0), (0, 0, 0), (1, 0, 0, 0), (0, 0, 0)), 0)
+    bad = bytearray(bytes.fromhex(PLANT_PACKETS[0].replace(" ", "")))
+    bad[2] = 37
+    events = lf.Reassembler(lf.DOWN).feed(bytes(bad))
+    assert [e.code for e in events if isinstance(e, lf.RxError)] == [lf.ErrorCode.MALFORMED]

@@ -79,6 +79,15 @@ static void check_message(const link_rx_t *rx, const link_msg_t *m)
     check_uwb_round_trip(m);
   } else if (m->kind == LINK_MSG_TABLE) {
     check(m->data == rx->body && m->len >= 1 && m->len <= LINK_TABLE_MAX);
+  } else if (m->kind == LINK_MSG_PLANT_STATE) {
+    check(m->dt_us < (1u << 24));
+    for (unsigned k = 0; k < 3; k++) {
+      check(m->pos[k] >= -8388.609f && m->pos[k] <= 8388.608f && m->vel[k] >= -32.769f && m->vel[k] <= 32.768f);
+      check(m->acc[k] >= -65.537f && m->acc[k] <= 65.535f && m->omega[k] >= -32.769f && m->omega[k] <= 32.768f);
+    }
+    for (unsigned k = 0; k < 4; k++) {
+      check(m->q[k] >= -1.0001f && m->q[k] <= 1.0001f);
+    }
   } else {
     check(m->kind == LINK_MSG_HELLO || m->kind == LINK_MSG_ADVANCE || m->kind == LINK_MSG_IDEAL_POS);
   }

@@ -55,6 +55,8 @@ def seeds() -> dict[str, bytes]:
         + sender.packets(lf.UwbRx(p2p, 0x0102030405, 1000))
         + sender.packets(lf.UwbRx(tdoa, 0x10, 2000))
         + sender.packets(lf.IdealPos(3000, (0.0, 0.0, 1.0), (0.0, 0.0, 0.0)))
+        + sender.packets(lf.PlantState(3000, (0.5, -1.0, 1.0), (0.1, 0.0, 0.0), (0.2, 0.0, 0.0),
+                                       (0.999, 0.0, 0.0436, 0.0), (0.0, 0.1, 0.0)))
         + sender.packets(lf.Advance(1_000_000))
     )
     compact = lf.Sender(compact=True)

@@ -458,6 +458,43 @@ static void test_table_reassembly(void)
   CHECK(memcmp(r.msg.data, blob, sizeof(blob)) == 0);
 }
 
+/* §8 vector 12: PLANT_STATE in two packets, decoded to the fixed-point values; a wrong body length
+ * is MALFORMED; a CONT missing after the start is an INTERRUPTED message, never a state. */
+static void test_golden_plant_state(void)
+{
+  static link_rx_t rx;
+  link_rx_init(&rx);
+  link_rx_result_t r = feed_hex(&rx, "04 09 26 c4 09 00 e2 04 00 3c f6 ff ee 02 00 f4 01 06 ff 00 00 64 00 ce ff 19 00 e0 7f 00");
+  CHECK(!r.has_msg && r.nerr == 0);
+  r = feed_hex(&rx, "7f 0a 00 95 05 00 00 0a 00 ec ff f4 01");
+  CHECK(r.has_msg && r.nerr == 0 && r.msg.kind == LINK_MSG_PLANT_STATE && r.msg.type == LINK_T_PLANT_STATE);
+  const link_msg_t *m = &r.msg;
+  CHECK_EQ(m->dt_us, 2500);
+  CHECK(m->pos[0] == 1250.0f * LINK_PLANT_POS_UNIT && m->pos[1] == -2500.0f * LINK_PLANT_POS_UNIT &&
+        m->pos[2] == 750.0f * LINK_PLANT_POS_UNIT);
+  CHECK(m->vel[0] == 500.0f * LINK_PLANT_VEL_UNIT && m->vel[1] == -250.0f * LINK_PLANT_VEL_UNIT && m->vel[2] == 0.0f);
+  CHECK(m->acc[0] == 100.0f * LINK_PLANT_ACC_UNIT && m->acc[1] == -50.0f * LINK_PLANT_ACC_UNIT &&
+        m->acc[2] == 25.0f * LINK_PLANT_ACC_UNIT);
+  CHECK(m->q[0] == 32736.0f * LINK_PLANT_Q_UNIT && m->q[1] == 0.0f && m->q[2] == 1429.0f * LINK_PLANT_Q_UNIT &&
+        m->q[3] == 0.0f);
+  CHECK(m->omega[0] == 10.0f * LINK_PLANT_OMEGA_UNIT && m->omega[1] == -20.0f * LINK_PLANT_OMEGA_UNIT &&
+        m->omega[2] == 500.0f * LINK_PLANT_OMEGA_UNIT);
+  /* body_len 37: MALFORMED */
+  r = feed_hex(&rx, "04 0b 25 c4 09 00 e2 04 00 3c f6 ff ee 02 00 f4 01 06 ff 00 00 64 00 ce ff 19 00 e0 7f 00");
+  CHECK(!r.has_msg && r.nerr == 1 && r.err[0].code == LINK_E_MALFORMED);
+  /* a start, then another message: INTERRUPTED, the state dropped */
+  r = feed_hex(&rx, "04 0c 26 c4 09 00 e2 04 00 3c f6 ff ee 02 00 f4 01 06 ff 00 00 64 00 ce ff 19 00 e0 7f 00");
+  CHECK(!r.has_msg && r.nerr == 0);
+  r = feed_hex(&rx, "02 0d 40 42 0f 00 00 00 00 00");
+  CHECK(r.has_msg && r.msg.kind == LINK_MSG_ADVANCE && r.nerr == 1 && r.err[0].code == LINK_E_INTERRUPTED);
+  /* the most negative counts decode to the ends of the ranges */
+  r = feed_hex(&rx, "04 0e 26 ff ff ff 00 00 80 00 00 80 00 00 80 00 80 00 80 00 80 00 80 00 80 00 80 00 80 00");
+  r = feed_hex(&rx, "7f 0f 80 00 80 00 80 00 80 00 80 00 80");
+  CHECK(r.has_msg && r.msg.kind == LINK_MSG_PLANT_STATE && r.msg.dt_us == 0xFFFFFFu);
+  CHECK(r.msg.pos[0] == -8388608.0f * LINK_PLANT_POS_UNIT && r.msg.vel[0] == -32768.0f * LINK_PLANT_VEL_UNIT);
+  CHECK(r.msg.q[3] == -32768.0f * LINK_PLANT_Q_UNIT && r.msg.omega[2] == -32768.0f * LINK_PLANT_OMEGA_UNIT);
+}
+
 static void test_crc32(void)
 {
   const uint8_t check[] = "123456789";
@@ -477,5 +514,6 @@ int main(void)
   test_malformed();
   test_form_round_trips();
   test_table_reassembly();
+  test_golden_plant_state();
   return LINK_TEST_EXIT("test_linkframe");
 }

@@ -210,6 +210,9 @@ static void handle_packet(const uint8_t *pkt, size_t len, bool from_rtt)
         app_n.ignored++;
       }
       break;
+    case LINK_MSG_PLANT_STATE: /* not announced (LINK_CAP_PLANT_STATE): the app's IMU is its own */
+      app_n.ignored++;
+      break;
     case LINK_MSG_TABLE:
       if (app_glue_table(m->data, m->len, &status)) {
         link_tx_table_result(&st.tx, status, (uint16_t)m->len);
