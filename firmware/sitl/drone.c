@@ -74,6 +74,7 @@ void sitl_drone_init(sitl_drone_t *d, uint8_t radio_id, uint32_t seed, sitl_tx_f
   uwb_tag_init(&d->tag, 0, TdoaEngineMatchingAlgorithmRandom);
   d->match_algo = TdoaEngineMatchingAlgorithmRandom;
   kt_init(&d->kalman, 0, false);
+  d->flying_mode = SITL_FLYING_FROM_BODY;
   sitl_imu_init(&d->imu, seed);
   take_estimate(d);
   d->next_tick_us = SITL_TICK_US;
@@ -89,29 +90,27 @@ static void publish_estimate(sitl_drone_t *d, uint64_t now_us)
   fc_set_own_estimate(&d->core, p, now_us);
 }
 
-/* The velocity cf-sitl commands (world frame): the velocity setpoint, else none. */
-static void commanded_velocity(const sitl_drone_t *d, float v[3])
+/* supervisorIsFlying() as cf-sitl decides it (see drone.h). */
+static bool is_flying(const sitl_drone_t *d)
 {
-  fc_setpoint_t sp;
-  v[0] = v[1] = v[2] = 0.0f;
-  if (fc_get_setpoint(&d->core, &sp) && sp.kind == FC_SETPOINT_VELOCITY) {
-    v[0] = sp.velocity.x;
-    v[1] = sp.velocity.y;
-    v[2] = sp.z_hold ? 0.0f : sp.velocity.z;
+  if (d->flying_mode == SITL_FLYING_ALWAYS) {
+    return true;
   }
+  if (d->flying_mode == SITL_FLYING_NEVER || !d->imu.synth.have_body) {
+    return false;
+  }
+  return d->imu.synth.body.pos[2] > d->start_z + SITL_AIRBORNE_M;
 }
 
 /* One stabilizer tick: the IMU sample, then a round of the Kalman task. */
 static void estimator_tick(sitl_drone_t *d, uint64_t now_us)
 {
-  float cmd[3];
-  commanded_velocity(d, cmd);
   measurement_t gyro = {.type = MeasurementTypeGyroscope};
   measurement_t acc = {.type = MeasurementTypeAcceleration};
-  sitl_imu_sample(&d->imu, cmd, (float)SITL_TICK_US * 1e-6f, &acc.data.acceleration.acc,
-                  &gyro.data.gyroscope.gyro);
+  sitl_imu_sample(&d->imu, now_us, &acc.data.acceleration.acc, &gyro.data.gyroscope.gyro);
   (void)kt_enqueue(&d->kalman, &gyro);
   (void)kt_enqueue(&d->kalman, &acc);
+  d->kalman.quad_is_flying = is_flying(d);
   const kt_counters_t before = d->kalman.n;
   kt_round(&d->kalman, (uint32_t)(now_us / 1000u));
   d->n.ekf_updates += d->kalman.n.tdoa_applied - before.tdoa_applied;
@@ -233,6 +232,19 @@ void sitl_drone_pos_source_changed(sitl_drone_t *d, uint64_t now_us)
     take_estimate(d);
     publish_estimate(d, now_us);
   }
+}
+
+bool sitl_drone_body(sitl_drone_t *d, const imu_body_t *b)
+{
+  const bool first = !d->imu.synth.have_body;
+  if (!sitl_imu_body(&d->imu, b)) {
+    d->n.plant_refused++;
+    return false;
+  }
+  if (first) {
+    d->start_z = b->pos[2];
+  }
+  return true;
 }
 
 void sitl_drone_ideal(sitl_drone_t *d, const float pos[3], const float vel[3], uint64_t now_us)

@@ -22,15 +22,21 @@
  *   radio event ends with the tag's statistics step (tdoaStatsUpdate).
  *
  * Besides the radio events, every millisecond of DUT time (the stabilizer's 1 kHz loop) is an
- * estimator tick: an IMU sample (bitcraze/imu.h, commanded by the current velocity setpoint)
- * joins the queue, then one round of Bitcraze's Kalman task runs (bitcraze/kalman_task.h:
- * prediction at 100 Hz, process noise, every queued TDoA update, finalize, externalize). An
- * internal radio event due at a tick runs after it (an injected frame for that time runs before
- * both, sitl.c's order). The estimator runs with quadIsFlying = false although the bench's plant
- * hovers from t = 0: in flight kalman_core takes the accelerometer to measure thrust only and
- * gets lateral acceleration from the attitude the gyro integrates, which a level synthetic IMU
- * cannot give (measured: afc_converge's position RMSE 0.45 m that way); on the ground it uses the
- * whole accelerometer, which is what the synthetic IMU provides.
+ * estimator tick: an IMU sample (bitcraze/imu.h: the BMI088 synthesised from the latest body state
+ * the bench sent, PLANT_STATE, then the sensors task's calibration and low-pass) joins the queue,
+ * then one round of Bitcraze's Kalman task runs (bitcraze/kalman_task.h: prediction at 100 Hz,
+ * process noise, every queued TDoA update, finalize, externalize). An internal radio event due at
+ * a tick runs after it (an injected frame or body state for that time runs before both, sitl.c's
+ * order). Before the first body state the IMU reports a level drone at rest.
+ *
+ * quadIsFlying (supervisorIsFlying(), which kalmanCorePredict takes): the firmware's supervisor
+ * says flying once the motors' thrust shows the drone airborne; cf-sitl has no motors, so it
+ * says flying while the body is more than SITL_AIRBORNE_M above the height of the first body
+ * state (the drone's start on the floor; sitl.flying = 1, the default). In flight kalman_core
+ * takes the accelerometer's z axis as thrust and gets lateral acceleration from the attitude (the
+ * gyro's), so a lateral acceleration without tilt (the ideal tracker's, hil/plant.py) is process
+ * noise to it, as a real Crazyflie's estimator treats it; on the ground it uses all three axes.
+ * sitl.flying = 0 (never) or 2 (always) pin it, for measurements.
  *
  * The estimate (stateEstimate, stabilizer.roll/pitch/yaw) is the Kalman task's externalised state
  * (fc.posSource = uwb) or the latest ideal sample from the bench (fc.posSource = ideal); it is
@@ -60,6 +66,10 @@
 typedef void (*sitl_tx_fn)(void *ctx, const uint8_t *frame, size_t len, uint64_t tx_ticks, uint64_t tx_us);
 typedef void (*sitl_setpoint_fn)(void *ctx, const fc_setpoint_t *sp);
 
+#define SITL_AIRBORNE_M 0.05f  /* height above the start that counts as flying */
+
+enum { SITL_FLYING_NEVER = 0, SITL_FLYING_FROM_BODY = 1, SITL_FLYING_ALWAYS = 2 };
+
 typedef struct {
   uint8_t reset;          /* kalman.resetEstimation: write 1 to restart the estimator at
                              kalman.initialX/Y/Z (kalman.params.initial*) at the next tick */
@@ -74,6 +84,7 @@ typedef struct {
                              dropped on a full estimator queue */
   uint32_t events;        /* UWB radio events */
   uint32_t tx_count;      /* frames transmitted */
+  uint32_t plant_refused; /* body states refused (not finite, zero quaternion) */
 } sitl_drone_counters_t;
 
 typedef struct {
@@ -82,7 +93,9 @@ typedef struct {
   uwb_tag_t tag;          /* Bitcraze's TDoA engine behind the tag's receive path */
   uint8_t match_algo;     /* tdoaEngine.matchAlgo */
   kt_t kalman;            /* Bitcraze's Kalman estimator task */
-  sitl_imu_t imu;
+  sitl_imu_t imu;         /* the BMI088 from the bench's body states */
+  uint8_t flying_mode;    /* sitl.flying: SITL_FLYING_* */
+  float start_z;          /* height of the first body state */
   sitl_ekf_params_t ekf_params;
   uint64_t next_tick_us;  /* the next estimator tick */
   float est_pos[3], est_vel[3];    /* stateEstimate */
@@ -119,6 +132,8 @@ void sitl_drone_receive(sitl_drone_t *d, const uint8_t *frame, size_t len, uint6
                         uint64_t now_us);
 /* The bench's true state of the DUT at now_us. */
 void sitl_drone_ideal(sitl_drone_t *d, const float pos[3], const float vel[3], uint64_t now_us);
+/* The bench's body state of the DUT (PLANT_STATE) for the IMU; false (counted) if refused. */
+bool sitl_drone_body(sitl_drone_t *d, const imu_body_t *b);
 /* Time of the next internal event (estimator tick, packet sent or timeout); always exists. */
 uint64_t sitl_drone_next_event(const sitl_drone_t *d);
 /* Handles the internal events due at now_us (call when now_us == sitl_drone_next_event). */

@@ -1,6 +1,6 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* Injected events waiting for their time (lockstep): UWB frames at their RX time and ideal
- * positions at their sample time, kept in time order (equal times in arrival order). Static
+/* Injected events waiting for their time (lockstep): UWB frames at their RX time, ideal
+ * positions and body states at their sample time, kept in time order (equal times in arrival order). Static
  * storage: a full queue refuses the event, the caller reports QUEUE_FULL. */
 #ifndef SITL_EVQUEUE_H
 #define SITL_EVQUEUE_H
@@ -9,11 +9,12 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "imu_synth.h"
 #include "linkframe.h"
 
 #define SITL_EVQ_CAP 512u
 
-typedef enum { SITL_EV_UWB = 1, SITL_EV_IDEAL = 2 } sitl_ev_kind_t;
+typedef enum { SITL_EV_UWB = 1, SITL_EV_IDEAL = 2, SITL_EV_BODY = 3 } sitl_ev_kind_t;
 
 typedef struct {
   uint64_t t_us;
@@ -22,6 +23,7 @@ typedef struct {
   uint8_t len;                    /* UWB */
   uint8_t frame[LINK_FRAME_MAX];  /* UWB */
   float pos[3], vel[3];           /* IDEAL */
+  imu_body_t body;                /* BODY */
 } sitl_event_t;
 
 typedef struct {

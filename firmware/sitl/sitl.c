@@ -168,7 +168,19 @@ static void handle_advance(sitl_t *s, const link_msg_t *m)
   send_ack(s);
 }
 
-/* An injected UWB frame or ideal sample: queued for its time in lockstep, else handled now. In
+/* An injected event at its time (s->now_us). */
+static void run_injected(sitl_t *s, const sitl_event_t *ev)
+{
+  if (ev->kind == SITL_EV_UWB) {
+    sitl_drone_receive(&s->drone, ev->frame, ev->len, ev->rx_ticks, s->now_us);
+  } else if (ev->kind == SITL_EV_BODY) {
+    (void)sitl_drone_body(&s->drone, &ev->body);
+  } else {
+    sitl_drone_ideal(&s->drone, ev->pos, ev->vel, s->now_us);
+  }
+}
+
+/* An injected UWB frame, ideal sample or body state: queued for its time in lockstep, else handled now. In
  * lockstep its time is window base + dt >= the DUT's time (the base is the last ADVANCE target). */
 static void handle_injection(sitl_t *s, const link_msg_t *m)
 {
@@ -180,6 +192,14 @@ static void handle_injection(sitl_t *s, const link_msg_t *m)
     ev.rx_ticks = m->rx_ticks;
     ev.len = (uint8_t)m->len;
     memcpy(ev.frame, m->data, m->len);
+  } else if (m->kind == LINK_MSG_PLANT_STATE) {
+    ev.kind = SITL_EV_BODY;
+    ev.body.t_us = ev.t_us;
+    memcpy(ev.body.pos, m->pos, sizeof(ev.body.pos));
+    memcpy(ev.body.vel, m->vel, sizeof(ev.body.vel));
+    memcpy(ev.body.acc, m->acc, sizeof(ev.body.acc));
+    memcpy(ev.body.q, m->q, sizeof(ev.body.q));
+    memcpy(ev.body.omega, m->omega, sizeof(ev.body.omega));
   } else {
     ev.kind = SITL_EV_IDEAL;
     memcpy(ev.pos, m->pos, sizeof(ev.pos));
@@ -192,11 +212,7 @@ static void handle_injection(sitl_t *s, const link_msg_t *m)
       return;
     }
   } else {
-    if (ev.kind == SITL_EV_UWB) {
-      sitl_drone_receive(&s->drone, ev.frame, ev.len, ev.rx_ticks, s->now_us);
-    } else {
-      sitl_drone_ideal(&s->drone, ev.pos, ev.vel, s->now_us);
-    }
+    run_injected(s, &ev);
   }
   if (m->kind == LINK_MSG_UWB) {
     s->frames++;
@@ -224,6 +240,7 @@ static void handle_app(sitl_t *s, const crtp_packet_t *rx)
       break;
     case LINK_MSG_UWB:
     case LINK_MSG_IDEAL_POS:
+    case LINK_MSG_PLANT_STATE:
       handle_injection(s, m);
       break;
     case LINK_MSG_TABLE:
@@ -395,11 +412,7 @@ void sitl_run_until(sitl_t *s, uint64_t t_us)
       sitl_event_t ev = *e;
       sitl_evq_pop(&s->queue);
       s->now_us = ev.t_us;
-      if (ev.kind == SITL_EV_UWB) {
-        sitl_drone_receive(&s->drone, ev.frame, ev.len, ev.rx_ticks, ev.t_us);
-      } else {
-        sitl_drone_ideal(&s->drone, ev.pos, ev.vel, ev.t_us);
-      }
+      run_injected(s, &ev);
     } else if (td <= t_us && (!has_log || td <= tl)) {
       s->now_us = td;
       sitl_drone_run_event(&s->drone, td);

@@ -34,7 +34,7 @@
 #define SITL_DEVICE_TYPE "SITL"
 #define SITL_LINK_CAPS                                                                        \
   (LINK_CAP_LOCKSTEP | LINK_CAP_UWB_RX | LINK_CAP_TABLE | LINK_CAP_IDEAL_POS | LINK_CAP_TX_MIRROR | \
-   LINK_CAP_SETPOINT)
+   LINK_CAP_SETPOINT | LINK_CAP_PLANT_STATE)
 
 typedef struct {
   uint32_t crtp_rx;        /* CRTP packets handled */

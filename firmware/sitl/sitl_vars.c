@@ -27,11 +27,12 @@
  *   sitl           SITL counters: frames by kind, Kalman TDoA updates, radio events, TX, link errors,
  *                  injections dropped on a full queue, CRTP packets accepted without effect,
  *                  the standalone body's path length (m) and the flight commands it acted on or
- *                  refused, memory writes
+ *                  refused, memory writes, the body states taken for the IMU (PLANT_STATE) and
+ *                  refused
  * Params: fc.* (docs/design.md §1; stored in the core's param struct, whose types they match),
  * kalman.* and tdoa3.stddev / tdoaEngine.* (Crazyflie names, stored where the firmware keeps them:
  * kalmanCoreParams_t, the tag's std dev, tdoaStats_t's new ids applied by tdoaStatsUpdate),
- * sitl.* (sitl.imuTau, sitl.imuNoise: bitcraze/imu.h), and the standard groups of cflib's
+ * sitl.* (sitl.imuNoise: bitcraze/imu.h; sitl.flying: drone.h), and the standard groups of cflib's
  * examples that drive nothing here (sitl_std_t in sitl.h): pid_attitude.*, pid_rate.* (the
  * firmware's default gains), stabilizer.estimator / .controller.
  */
@@ -235,12 +236,19 @@ const sitl_log_var_t sitl_log_vars[] = {
   MEM("sitl", "bodyCmds", SITL_LOG_UINT32, body.commands),
   MEM("sitl", "bodyRefused", SITL_LOG_UINT32, body.refused),
   MEM("sitl", "memWrites", SITL_LOG_UINT32, mem.writes),
+  MEM("sitl", "plantStates", SITL_LOG_UINT32, drone.imu.synth.bodies),
+  MEM("sitl", "plantRefused", SITL_LOG_UINT32, drone.n.plant_refused),
 };
 const uint16_t sitl_log_var_count = (uint16_t)(sizeof(sitl_log_vars) / sizeof(sitl_log_vars[0]));
 
 static bool check_at_most_1(const void *value)
 {
   return *(const uint8_t *)value <= 1u;
+}
+
+static bool check_flying(const void *value)
+{
+  return *(const uint8_t *)value <= SITL_FLYING_ALWAYS;
 }
 
 static bool check_match_algo(const void *value)
@@ -306,8 +314,8 @@ const sitl_param_var_t sitl_param_vars[] = {
   PAR("tdoaEngine", "logOthrId", SITL_PARAM_UINT8, drone.tag.engine.stats.newRemoteAnchorId, NULL),
   PAR("tdoa3", "stddev", SITL_PARAM_FLOAT, drone.tag.std_dev, check_positive),
   PAR("sitl", "radioId", SITL_PARAM_UINT8 | SITL_PARAM_RONLY, drone.radio_id, NULL),
-  PAR("sitl", "imuTau", SITL_PARAM_FLOAT, drone.imu.tau_s, check_positive),
   PAR("sitl", "imuNoise", SITL_PARAM_UINT8, drone.imu.noise, check_at_most_1),
+  PAR("sitl", "flying", SITL_PARAM_UINT8, drone.flying_mode, check_flying),
   PAR("stabilizer", "estimator", SITL_PARAM_UINT8, std.estimator, check_estimator),
   PAR("stabilizer", "controller", SITL_PARAM_UINT8, std.controller, check_controller),
   PID_ROWS("pid_attitude", std.pid_attitude),

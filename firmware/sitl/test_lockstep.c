@@ -451,8 +451,53 @@ static void test_link_errors(void)
   CHECK(s.drone.est_pos[0] == 1.0f);
 }
 
+static void send_plant(uint32_t dt_us, int32_t z_mm, int16_t qw, int16_t qx)
+{
+  uint8_t body[LINK_PLANT_BODY];
+  memset(body, 0, sizeof(body));
+  link_le_put(&body[0], dt_us, 3);
+  link_le_put(&body[9], (uint32_t)z_mm, 3);
+  link_le_put(&body[24], (uint16_t)qw, 2);
+  link_le_put(&body[26], (uint16_t)qx, 2);
+  const uint8_t header[3] = {LINK_T_PLANT_STATE, 0, LINK_PLANT_BODY};
+  send_message(header, sizeof(header), body, sizeof(body), -1);
+}
+
+/* PLANT_STATE: announced, queued for its time, fed to the IMU; quadIsFlying once the body is
+ * above its first height; a zero quaternion refused and counted. */
+static void test_plant_state(void)
+{
+  crtp_sink_t out = {capture, &cap};
+  CHECK_EQ(sitl_init(&s, 0x26, 1, out), 0);
+  down_seq = 0;
+  cap.n = 0;
+  send_hello(0, LINK_HELLO_FLAG_LOCKSTEP, LINK_VERSION);
+  size_t at = 0;
+  const crtp_packet_t *ack = find_app(0, LINK_T_HELLO_ACK, &at);
+  CHECK(ack != NULL && (link_le_get(&ack->data[3], 2) & LINK_CAP_PLANT_STATE) != 0);
+  send_plant(5000, 0, 32767, 0); /* at 5 ms, on the floor, level */
+  CHECK(!s.drone.imu.synth.have_body && s.queue.count == 1);
+  send_advance(4000);
+  CHECK(!s.drone.imu.synth.have_body);
+  send_advance(10000);
+  CHECK(s.drone.imu.synth.have_body && s.drone.imu.synth.body.t_us == 5000u);
+  CHECK(s.drone.start_z == 0.0f && !s.drone.kalman.quad_is_flying);
+  send_plant(0, 400, 23170, 23170); /* at 10 ms, 0.4 m up, rolled 90 degrees */
+  send_advance(20000);
+  CHECK(s.drone.kalman.quad_is_flying && s.drone.imu.synth.body.pos[2] == 0.4f);
+  CHECK(s.drone.kalman.acc_latest.y > 0.5f); /* gravity's reaction on body y, through the low-pass */
+  set_param_u8("sitl", "flying", 0);
+  send_advance(21000);
+  CHECK(!s.drone.kalman.quad_is_flying);
+  send_plant(0, 400, 0, 0);
+  send_advance(22000);
+  CHECK_EQ(s.drone.n.plant_refused, 1);
+  CHECK_EQ(s.drone.imu.synth.bodies, 2);
+}
+
 int main(void)
 {
+  test_plant_state();
   test_formation_in_lockstep();
   test_hybrid_and_timeouts();
   test_link_errors();

@@ -14,7 +14,7 @@
 # headers as system headers (BCZ_INC: the shims of firmware/sitl/bitcraze/shim first).
 #
 # For other parts: BCZ_INC, BCZ_HDRS (the project's glue headers), BCZ_SRCS (the project's glue
-# sources, portable), BCZ_HOST_SRCS (host-only: cfassert.c), the libraries of Bitcraze's
+# sources, portable, with firmware/imu's), BCZ_HOST_SRCS (host-only: cfassert.c), the libraries of Bitcraze's
 # objects BCZ_HOST_LIB, BCZ_SAN_LIB, BCZ_FUZZ_LIB, and BCZ_TREE: the order-only prerequisite of
 # every rule compiling with BCZ_INC (the tree's headers), so that a fresh clone of this repository
 # clones (or checks) the firmware tree first.
@@ -40,10 +40,12 @@ BCZ_CF_INC_DIRS := src/modules/interface src/modules/interface/kalman_core \
 # The formation core links CMSIS-DSP 1.10.3's arm_mat_mult_f32 and arm_mat_trans_f32
 # (firmware/cmsis.mk); Bitcraze's code keeps the CMSIS of its own tree under other names.
 BCZ_DEFS := -DUNIT_TEST_MODE -Darm_mat_mult_f32=bcz_arm_mat_mult_f32 -Darm_mat_trans_f32=bcz_arm_mat_trans_f32
-BCZ_INC  := -I$(BCZ_DIR) -I$(BCZ_DIR)/shim $(addprefix -isystem $(CF_FIRMWARE_DIR)/,$(BCZ_CF_INC_DIRS)) $(BCZ_DEFS)
-BCZ_HDRS := $(wildcard $(BCZ_DIR)/*.h $(BCZ_DIR)/shim/*.h)
+# The IMU glue (imu.c) wraps the portable synthesiser of firmware/imu (FW_IMU_*, imu.mk), which
+# therefore comes with the glue.
+BCZ_INC  := -I$(BCZ_DIR) $(FW_IMU_INC) -I$(BCZ_DIR)/shim $(addprefix -isystem $(CF_FIRMWARE_DIR)/,$(BCZ_CF_INC_DIRS)) $(BCZ_DEFS)
+BCZ_HDRS := $(wildcard $(BCZ_DIR)/*.h $(BCZ_DIR)/shim/*.h) $(FW_IMU_HDRS)
 BCZ_HOST_SRCS := $(BCZ_DIR)/cfassert.c
-BCZ_SRCS := $(filter-out $(BCZ_HOST_SRCS),$(wildcard $(BCZ_DIR)/*.c))
+BCZ_SRCS := $(filter-out $(BCZ_HOST_SRCS),$(wildcard $(BCZ_DIR)/*.c)) $(FW_IMU_SRCS)
 # -Wno-pointer-to-int-cast: cf_math.h checks matrix alignment through a 32-bit address cast.
 BCZ_CFLAGS := -std=gnu11 -g -fno-strict-aliasing -Wno-address-of-packed-member -Wno-pointer-to-int-cast
 BCZ_NAMES := $(basename $(notdir $(BCZ_CF_SRCS)))

@@ -344,27 +344,36 @@ static void test_tracks_moving_point(void) {
   CHECK_NEAR(k.state.velocity.x, 0.3, 0.15);
 }
 
-/* The synthetic BMI088: exact without noise, seeded, close to its figures with noise. */
+/* cf-sitl's IMU (imu.h): the synthesiser's truth through the sensors task's processing, exact
+ * without noise, the body's acceleration and tilt seen through the low-passes, seeded, close to its
+ * figures with noise. */
 static void test_imu(void) {
   static sitl_imu_t imu;
   Axis3f acc;
   Axis3f gyro;
-  const float still[3] = {0.0f, 0.0f, 0.0f};
   sitl_imu_init(&imu, 7u);
   imu.noise = 0u;
   for (int i = 0; i < 100; i++) {
-    sitl_imu_sample(&imu, still, 0.001f, &acc, &gyro);
+    sitl_imu_sample(&imu, (uint64_t)i * 1000u, &acc, &gyro);
   }
   CHECK_NEAR(acc.z, 1.0, 1e-5);   /* the low-passes' start (settled with the offsets) has decayed */
   CHECK_NEAR(acc.x, 0.0, 1e-6);
   CHECK_NEAR(gyro.y, 0.0, 1e-9);
-  /* A velocity command of 1 m/s in x: the lag's acceleration 1/tau m/s^2 at first, decaying. */
-  const float cmd[3] = {1.0f, 0.0f, 0.0f};
-  for (int i = 0; i < 250; i++) {
-    sitl_imu_sample(&imu, cmd, 0.001f, &acc, &gyro);
+  /* The body accelerates at 1 m/s^2 in x, pitched 5 degrees (about y: its nose down), rolling at
+   * 0.1 rad/s. */
+  imu_body_t b = {.t_us = 100000u, .acc = {1.0f, 0.0f, 0.0f}, .omega = {0.1f, 0.0f, 0.0f},
+                  .q = {cosf(0.0436332f), 0.0f, sinf(0.0436332f), 0.0f}};
+  CHECK(sitl_imu_body(&imu, &b));
+  for (int i = 0; i < 200; i++) {
+    sitl_imu_sample(&imu, 100000u + (uint64_t)i * 1000u, &acc, &gyro);
   }
-  CHECK_NEAR(imu.vel[0], 1.0 - exp(-1.0), 1e-4);
-  CHECK_NEAR(acc.x * 9.81f, exp(-1.0) / 0.25, 0.05);   /* after the 30 Hz low-pass's delay */
+  imu_sample_t truth;
+  imu_synth_truth(&imu.synth.body, 299000u, &truth);
+  CHECK_NEAR(acc.x, truth.acc_g[0], 2e-3);   /* 200 ms: the 30 Hz low-pass has settled */
+  CHECK_NEAR(acc.z, truth.acc_g[2], 2e-3);
+  CHECK_NEAR(gyro.x, 0.1 * 180.0 / 3.14159265, 1e-3);
+  CHECK(acc.x > 0.01f && acc.x < 0.02f);   /* 1 m/s^2 forward (0.102 g), less gravity's reaction
+                                              through the 5-degree pitch (0.087 g) */
 
   /* With noise: 10 s at rest. */
   sitl_imu_init(&imu, 7u);
@@ -374,7 +383,7 @@ static void test_imu(void) {
   double sq_gx = 0.0;
   const int n = 10000;
   for (int i = 0; i < n; i++) {
-    sitl_imu_sample(&imu, still, 0.001f, &acc, &gyro);
+    sitl_imu_sample(&imu, (uint64_t)i * 1000u, &acc, &gyro);
     sum_z += (double)acc.z;
     sum_x += (double)acc.x;
     sum_gx += (double)gyro.x;
@@ -384,11 +393,12 @@ static void test_imu(void) {
   const double sd_gx = sqrt(sq_gx / n - mean_gx * mean_gx);
   printf("  imu at rest: acc x %.4f z %.5f g, gyro x mean %.4f sd %.4f deg/s\n", sum_x / n,
          sum_z / n, mean_gx, sd_gx);
-  const float oz = 1.0f + imu.acc_offset_g[2];
-  CHECK_NEAR(sum_z / n, (double)(oz / imu.acc_scale), 1e-3);  /* the scale calibration */
-  CHECK_NEAR(sum_x / n, (double)(imu.acc_offset_g[0] / imu.acc_scale), 1e-3);
-  CHECK(fabs((double)imu.acc_offset_g[0]) < 0.1);
-  CHECK_NEAR(mean_gx, (double)imu.gyro_residual_dps[0], 0.01);
+  const float *o = imu.synth.acc_offset_g;
+  CHECK_NEAR(sum_z / n, (double)((1.0f + o[2]) / imu.acc_scale), 1e-3);  /* the scale calibration */
+  CHECK_NEAR(sum_x / n, (double)(o[0] / imu.acc_scale), 1e-3);
+  CHECK(fabs((double)o[0]) < 0.1);
+  CHECK_NEAR(mean_gx, (double)imu.gyro_residual_dps[0], 0.01);  /* the offset calibrated out */
+  CHECK(fabs((double)imu.synth.gyro_offset_dps[0]) > 0.01);
   CHECK(sd_gx > 0.05 && sd_gx < 0.3);   /* 0.31 deg/s white, through the 80 Hz low-pass */
   /* The same seed gives the same samples, another seed others. */
   static sitl_imu_t again;
@@ -398,9 +408,9 @@ static void test_imu(void) {
   sitl_imu_init(&imu, 7u);
   Axis3f acc2;
   Axis3f acc3;
-  sitl_imu_sample(&imu, still, 0.001f, &acc, &gyro);
-  sitl_imu_sample(&again, still, 0.001f, &acc2, &gyro);
-  sitl_imu_sample(&other, still, 0.001f, &acc3, &gyro);
+  sitl_imu_sample(&imu, 0u, &acc, &gyro);
+  sitl_imu_sample(&again, 0u, &acc2, &gyro);
+  sitl_imu_sample(&other, 0u, &acc3, &gyro);
   CHECK(memcmp(&acc, &acc2, sizeof acc) == 0);
   CHECK(memcmp(&acc, &acc3, sizeof acc) != 0);
 }
