@@ -14,7 +14,8 @@ replaces ``starts[agent]``), ``mode`` ("p2p" | "hybrid": when the DUT firmware r
 law), ``ral`` (bool), ``missing_timeout_s`` (>= 0, 0 = only the manual ``fc.missingDrone``),
 ``missing_agent`` and ``missing_from_s`` (optional, together: the neighbour the bench declares
 missing with ``fc.missingDrone`` from that time, as the thesis's RAL experiment does),
-``positioning`` ("uwb" | "ideal").
+``positioning`` ("uwb" | "ideal"), ``body_rate_hz`` (> 0, default 100: how often the bench sends the
+DUT its body state for the IMU, PLANT_STATE of firmware/LINK_FRAMES.md §4).
 
 ``[neighbours]``: the :class:`emulator.neighbours.SwarmParams` fields (all optional, defaults of
 SwarmParams) - the emulated agents' dynamics.
@@ -76,6 +77,8 @@ class DutSpec:
     positioning: Positioning = "uwb"
     missing_agent: int | None = None
     missing_from_s: float | None = None
+    body_rate_hz: float = 100.0
+    """PLANT_STATE frames per second to a DUT that takes them (its IMU's source)."""
 
     @property
     def name(self) -> str:
@@ -276,7 +279,7 @@ def _agent(value: object, path: str, where: str, formation: Formation) -> int:
 def _dut(table: dict[str, Any], path: str, formation: Formation,
          starts: tuple[Vec3, ...], duration: float) -> DutSpec:
     check_keys(table, path, "dut", ("agent",), ("start", "mode", "ral", "missing_timeout_s", "positioning",
-                                                "missing_agent", "missing_from_s"))
+                                                "missing_agent", "missing_from_s", "body_rate_hz"))
     index = _agent(table["agent"], path, "dut.agent", formation)
     start = _position(table["start"], path, "dut.start") if "start" in table else starts[index]
     mode = cast(Mode, _choice(table.get("mode", "p2p"), path, "dut.mode", ("p2p", "hybrid")))
@@ -297,8 +300,9 @@ def _dut(table: dict[str, Any], path: str, formation: Formation,
         if not 0.0 <= missing_from <= duration:
             raise FixtureError(path, "dut.missing_from_s",
                                f"must be within [0, duration_s] = [0, {duration}]")
+    body_rate = _positive(table.get("body_rate_hz", 100.0), path, "dut.body_rate_hz")
     return DutSpec(index, formation.ids[index], start, mode, ral, timeout, positioning, missing_agent,
-                   missing_from)
+                   missing_from, body_rate)
 
 
 def _present(value: object, path: str, formation: Formation, dut_index: int) -> tuple[int, ...]:

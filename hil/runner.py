@@ -9,7 +9,9 @@ Order (nothing starts before every input is valid):
 2. start the DUT (cf-sitl, or connect a Crazyflie) and open the recording;
 3. configure the DUT (:mod:`hil.dut.configure`): HELLO (lockstep on SITL), formation-table upload,
    params, log blocks;
-4. the loop, one window at a time: ``world.advance`` -> UWB_RX (+ IDEAL_POS) -> ADVANCE -> ACK;
+4. the loop, one window at a time: ``world.advance`` -> UWB_RX (+ IDEAL_POS, + PLANT_STATE: the
+   plant's body state at ``dut.body_rate_hz`` for the DUT's IMU, predicted for the window, to a
+   DUT that takes it) -> ADVANCE -> ACK;
    SETPOINT -> plant, UWB_TX -> ``world.inject_tx``, log samples, truth at 100 Hz, scenario
    events, fc.formationControl = 1 when the plant engages and fc.missingDrone at
    ``dut.missing_from_s`` on /events, bench health;
@@ -62,7 +64,7 @@ from hil.dut.registry import live_kind
 from hil.link import capacity
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
-from hil.plant import Body, Plant
+from hil.plant import Body, BodyState, Plant
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import check_free, part_path
 from hil.recording.schema import RUN_COMPLETED
@@ -273,6 +275,7 @@ class _Loop:
         self._events = list(sc.events)
         self._next_truth = 0.0
         self._next_health = HEALTH_PERIOD_S
+        self._bodies_sent = 0
 
     # -- set-up ------------------------------------------------------------------------------------
     def configure(self, blob: bytes) -> None:
@@ -304,7 +307,7 @@ class _Loop:
             if sc.dut.positioning == "ideal":
                 pos, vel = self.plant.state(self.t_s)
                 ideal = ((pos[0], pos[1], pos[2]), (vel[0], vel[1], vel[2]))
-            window = self.scheduler.window(t_end, frames, ideal)
+            window = self.scheduler.window(t_end, frames, ideal, self.bodies(t_end))
             injected = self.rec.recorder.injected
             started = time.perf_counter()
             for r in frames:
@@ -320,6 +323,18 @@ class _Loop:
         if isinstance(self.scheduler, RealtimeScheduler):
             self.record_problems(self.scheduler.finish())
         self.record_health(force=True)
+
+    def bodies(self, t_end_s: float) -> list[BodyState]:
+        """The DUT's body states at multiples of 1 / ``dut.body_rate_hz`` in [window start,
+        ``t_end_s``), predicted by the plant (none unless the DUT takes PLANT_STATE)."""
+        if not self.scheduler.plant_state:
+            return []
+        period = 1.0 / self.scenario.dut.body_rate_hz
+        out: list[BodyState] = []
+        while self._bodies_sent * period < t_end_s - 1e-9:
+            out.append(self.plant.body(self._bodies_sent * period))
+            self._bodies_sent += 1
+        return out
 
     def before_window(self, t_s: float) -> None:
         """Scenario events and the bench's own param changes due at the window start."""

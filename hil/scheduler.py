@@ -2,8 +2,9 @@
 """Moving the DUT through time: lockstep windows (SITL) or wall-clock injection (hardware).
 
 Both schedulers take one window of the world at a time - the frames the DUT receives in
-(previous end, ``t_end_s``] and, with ``positioning = ideal``, its true state - and return what
-the DUT sent back in that window (:class:`Window`).
+(previous end, ``t_end_s``], with ``positioning = ideal`` its true state, and its body states
+for the IMU (PLANT_STATE, sent only to a DUT whose HELLO_ACK announced the capability,
+:attr:`_Base.plant_state`) - and return what the DUT sent back in that window (:class:`Window`).
 
 - :class:`LockstepScheduler` sends the window's UWB_RX (and IDEAL_POS) frames, then ADVANCE, and
   waits for the ACK (bounded; a missing ACK or a dead DUT raises
@@ -32,6 +33,7 @@ from emulator.world import Reception
 from hil.dut.base import DutLinkLostError
 from hil.link import frames as lf
 from hil.link.port import FrameLink, LinkTimeoutError
+from hil.plant import BodyState
 
 ACK_TIMEOUT_S = 10.0
 """Host time an ACK may take before the DUT link counts as lost."""
@@ -42,6 +44,9 @@ ACK_LATE_S = 1.0
 JITTER_LIMIT_US = 2000.0
 """Real-time send jitter above which the bench fell behind (a 500 us TX delay is the P2P scale)."""
 CAPS = int(lf.Cap.TX_MIRROR | lf.Cap.SETPOINT)
+"""What the bench needs of every DUT."""
+WANTS = int(lf.Cap.PLANT_STATE)
+"""What the bench offers besides (the DUT announces it if it takes it)."""
 
 IdealState = tuple[Vec3, Vec3]
 """(position, velocity) of the DUT for IDEAL_POS."""
@@ -89,10 +94,13 @@ class _Base:
         self._crc = 0
         self._errors_seen = 0
         self._now_s = 0.0
+        self.plant_state = False
+        """The DUT takes PLANT_STATE (HELLO_ACK caps bit 7): the window's body states go to it."""
 
     def hello(self, lockstep: bool) -> lf.HelloAck:
         """HELLO (TX mirror and setpoint streams); its ack's ``now_us`` is bench time 0."""
-        ack = self._wait(lambda: self.link.hello(caps=CAPS, lockstep=lockstep, timeout=ACK_POLL_S), 0.0)
+        ack = self._wait(lambda: self.link.hello(caps=CAPS | WANTS, lockstep=lockstep, timeout=ACK_POLL_S),
+                         0.0)
         if lockstep and not ack.lockstep:
             raise DutLinkLostError(0.0, f"the DUT refused lockstep (HELLO_ACK version {ack.version}, "
                                         f"caps 0x{ack.caps:04x})")
@@ -101,6 +109,7 @@ class _Base:
             raise DutLinkLostError(0.0, f"the DUT lacks link caps 0x{missing:04x} (has 0x{ack.caps:04x})")
         self.t0_us = ack.now_us
         self.radio_id = ack.radio_id
+        self.plant_state = bool(ack.caps & lf.Cap.PLANT_STATE)
         self._cursor = self.link.mark()
         return ack
 
@@ -123,6 +132,10 @@ class _Base:
         self._sent += 1
         self._crc = zlib.crc32(frame, self._crc)
         return self.link.uwb_rx_packets(frame, rx_ticks, dt_us)
+
+    def _plant(self, body: BodyState, base_us: int) -> lf.PlantState:
+        return lf.PlantState(max(0, self.dut_us(body.t_s) - base_us), body.pos, body.vel, body.acc,
+                             body.attitude, body.omega)
 
     def _wait(self, attempt: Callable[[], R], t_s: float) -> R:
         """Retry ``attempt`` (which times out after ACK_POLL_S) until ACK_TIMEOUT_S, checking the DUT."""
@@ -182,7 +195,8 @@ class LockstepScheduler(_Base):
     def start(self) -> lf.HelloAck:
         return self.hello(lockstep=True)
 
-    def window(self, t_end_s: float, frames: Sequence[Reception], ideal: IdealState | None = None) -> Window:
+    def window(self, t_end_s: float, frames: Sequence[Reception], ideal: IdealState | None = None,
+               bodies: Sequence[BodyState] = ()) -> Window:
         reason = self.alive()
         if reason is not None:
             raise DutLinkLostError(self._now_s, reason)
@@ -194,6 +208,9 @@ class LockstepScheduler(_Base):
         self.link.send_packets(packets)
         if ideal is not None:
             self.link.send(lf.IdealPos(0, ideal[0], ideal[1]))
+        if self.plant_state:
+            for body in bodies:
+                self.link.send(self._plant(body, base_us))
         at = self._cursor
         self.link.send(lf.Advance(end_us))
         self._wait(lambda: self.link.wait_for(lf.Ack, at, ACK_POLL_S), self._now_s)
@@ -230,14 +247,22 @@ class RealtimeScheduler(_Base):
             time.sleep(left)
         return max(0.0, (self.host_s() - t_s) * 1e6)
 
-    def window(self, t_end_s: float, frames: Sequence[Reception], ideal: IdealState | None = None) -> Window:
+    def window(self, t_end_s: float, frames: Sequence[Reception], ideal: IdealState | None = None,
+               bodies: Sequence[BodyState] = ()) -> Window:
         worst = 0.0
         if ideal is not None:
             worst = self._until(self._now_s)
             self.link.send(lf.IdealPos(0, ideal[0], ideal[1]))
+        pending = list(bodies) if self.plant_state else []
         for r in frames:
+            while pending and pending[0].t_s <= r.t_s:
+                worst = max(worst, self._until(pending[0].t_s))
+                self.link.send(self._plant(pending.pop(0), 0))
             worst = max(worst, self._until(r.t_s))
             self.link.send_packets(self._frame_packets(r.frame, r.rx_ticks, 0))
+        for body in pending:
+            worst = max(worst, self._until(body.t_s))
+            self.link.send(self._plant(body, 0))
         self._until(t_end_s)
         events, _ = self._collect(until_ack=False)
         window = Window(t_end_s, events, None)

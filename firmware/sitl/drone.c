@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 #include "drone.h"
 
+#include <math.h>
 #include <string.h>
 
 #include "tdoa3_decode.h"
@@ -74,7 +75,7 @@ void sitl_drone_init(sitl_drone_t *d, uint8_t radio_id, uint32_t seed, sitl_tx_f
   uwb_tag_init(&d->tag, 0, TdoaEngineMatchingAlgorithmRandom);
   d->match_algo = TdoaEngineMatchingAlgorithmRandom;
   kt_init(&d->kalman, 0, false);
-  d->flying_mode = SITL_FLYING_FROM_BODY;
+  d->flying_mode = SITL_FLYING_THRUST;
   sitl_imu_init(&d->imu, seed);
   take_estimate(d);
   d->next_tick_us = SITL_TICK_US;
@@ -96,10 +97,17 @@ static bool is_flying(const sitl_drone_t *d)
   if (d->flying_mode == SITL_FLYING_ALWAYS) {
     return true;
   }
-  if (d->flying_mode == SITL_FLYING_NEVER || !d->imu.synth.have_body) {
+  const imu_body_t *b = &d->imu.synth.body;
+  if (d->flying_mode == SITL_FLYING_NEVER || !d->imu.synth.have_body || !(b->pos[2] > d->start_z + SITL_AIRBORNE_M)) {
     return false;
   }
-  return d->imu.synth.body.pos[2] > d->start_z + SITL_AIRBORNE_M;
+  if (d->flying_mode == SITL_FLYING_AIRBORNE) {
+    return true;
+  }
+  imu_sample_t truth;
+  imu_synth_truth(b, b->t_us, &truth);
+  const float side = sqrtf(truth.acc_g[0] * truth.acc_g[0] + truth.acc_g[1] * truth.acc_g[1]);
+  return side * IMU_GRAVITY_MS2 <= SITL_THRUST_AXIS_MS2;
 }
 
 /* One stabilizer tick: the IMU sample, then a round of the Kalman task. */

@@ -66,9 +66,10 @@
 typedef void (*sitl_tx_fn)(void *ctx, const uint8_t *frame, size_t len, uint64_t tx_ticks, uint64_t tx_us);
 typedef void (*sitl_setpoint_fn)(void *ctx, const fc_setpoint_t *sp);
 
-#define SITL_AIRBORNE_M 0.05f  /* height above the start that counts as flying */
+#define SITL_AIRBORNE_M 0.05f      /* height above the start that counts as airborne */
+#define SITL_THRUST_AXIS_MS2 0.5f  /* specific force off the body's z axis a flight still has */
 
-enum { SITL_FLYING_NEVER = 0, SITL_FLYING_FROM_BODY = 1, SITL_FLYING_ALWAYS = 2 };
+enum { SITL_FLYING_NEVER = 0, SITL_FLYING_AIRBORNE = 1, SITL_FLYING_THRUST = 2, SITL_FLYING_ALWAYS = 3 };
 
 typedef struct {
   uint8_t reset;          /* kalman.resetEstimation: write 1 to restart the estimator at

@@ -12,7 +12,8 @@ Needed, per second (upper estimates: every frame on the air is assumed received)
   (§3.2, delta-coded, on every link but UDP), the mean packets per frame *measured* on the
   scenario's own emulated frames (:func:`measured_anchor_packets`: about 1.2 for 4 anchors, 2.4
   for 8); one packet per P2P frame of each emulated neighbour, an ADVANCE per lockstep window,
-  IDEAL_POS per window;
+  IDEAL_POS per window, a PLANT_STATE (2 packets, :data:`PLANT_STATE_COST`) per body state at the
+  scenario's ``dut.body_rate_hz`` (counted for every DUT, also one that does not take them);
 - up: an ACK per lockstep window, one packet per log-block sample, a SETPOINT per law run (p2p
   mode: per P2P frame received; hybrid: per UWB event), a UWB_TX per DUT transmission.
 """
@@ -26,7 +27,16 @@ from emulator.anchor_radio import tx_frequency_hz
 from emulator.codecs.tdoa3 import REMOTE_MAX_COUNT, pack_frame
 from emulator.scenario import Scenario
 from emulator.world import World
-from hil.link.frames import LINK_VERSION, LINK_VERSION_COMPACT, Form, Sender, UwbRx, encode, frame_form
+from hil.link.frames import (
+    LEVEL_STATE,
+    LINK_VERSION,
+    LINK_VERSION_COMPACT,
+    Form,
+    Sender,
+    UwbRx,
+    encode,
+    frame_form,
+)
 
 MEASURE_S = 3.0
 """Seconds of the emulated world whose frames :func:`measured_anchor_packets` encodes."""
@@ -114,6 +124,10 @@ def _frame_cost(packets: list[bytes]) -> AnchorCost:
     return AnchorCost(float(len(packets)), float(sum(len(p) for p in packets)))
 
 
+PLANT_STATE_COST = _frame_cost(encode(LEVEL_STATE, 0))
+"""One PLANT_STATE: 2 packets, 43 payload bytes (fixed length)."""
+
+
 def _longest_frame(anchors: int) -> bytes:
     remotes = [(i, 0, 0, 0) for i in range(1, min(anchors - 1, REMOTE_MAX_COUNT) + 1)]
     return pack_frame(0, 0, 0, remotes, (0.0, 0.0, 0.0))
@@ -169,11 +183,13 @@ def needed(scenario: Scenario, link: Link, window_s: float | None, log_hz: float
     ideal = (1.0 / (window_s or 0.01)) if scenario.dut.positioning == "ideal" else 0.0
     cost = (measured_anchor_packets(scenario, version) if version >= LINK_VERSION_COMPACT
             else _frame_cost(encode(UwbRx(_longest_frame(n), 0, 0), 0)))
-    down = anchors * cost.packets + p2p + windows + ideal
+    bodies = scenario.dut.body_rate_hz
+    down = anchors * cost.packets + p2p + windows + ideal + bodies * PLANT_STATE_COST.packets
     law = p2p if scenario.dut.mode == "p2p" else p2p + anchors + dut_tx_hz
     up = windows + log_hz + law + dut_tx_hz
     b = _PACKET_BYTES
-    bytes_down = anchors * cost.bytes + p2p * _P2P_PACKET + windows * b["advance"] + ideal * b["ideal"]
+    bytes_down = (anchors * cost.bytes + p2p * _P2P_PACKET + windows * b["advance"] + ideal * b["ideal"]
+                  + bodies * PLANT_STATE_COST.bytes)
     bytes_up = windows * b["ack"] + log_hz * b["log"] + law * b["setpoint"] + dut_tx_hz * b["uwb_tx"]
     return LinkLoad(link.name, down, up, link.capacity, bytes_down, bytes_up, version)
 
@@ -185,5 +201,5 @@ def check(load: LinkLoad) -> None:
                                 "rates, throttle fc.p2pTxRate, or use a faster link")
 
 
-__all__ = ["RADIO", "RTT", "SERIAL", "UDP", "USB", "AnchorCost", "Link", "LinkCapacityError", "LinkLoad",
+__all__ = ["PLANT_STATE_COST", "RADIO", "RTT", "SERIAL", "UDP", "USB", "AnchorCost", "Link", "LinkCapacityError", "LinkLoad",
            "anchor_packets", "check", "dut_tx_hz", "link_version", "measured_anchor_packets", "needed"]

@@ -315,6 +315,10 @@ def _from_fixed(data: bytes, unit: float, nbytes: int, count: int) -> tuple[floa
                  for k in range(count))
 
 
+LEVEL_STATE = PlantState(0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+"""A body at rest, level, at the origin (PLANT_STATE has one length: its cost on the link)."""
+
+
 def plant_body(msg: PlantState) -> bytes:
     """The 38-byte PLANT_STATE body (§4)."""
     if len(msg.q) != 4:

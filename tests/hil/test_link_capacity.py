@@ -28,16 +28,18 @@ def test_the_spec_table_eight_anchors_four_neighbours() -> None:
     sc = load_scenario("ral_drift", "with_ral")
     sc = dataclasses.replace(sc, p2p=P2pSpec("rate", 50.0, 0.002))
     need = lc.needed(sc, lc.RADIO, None, log_hz=0.0, dut_tx_hz=0.0, version=2)
-    # 8 anchors, each hearing 7: 400/8 = 50 Hz, 3 packets each, plus 4 x 50 Hz P2P: 1400 down
-    assert need.down == pytest.approx(1400.0)
+    # 8 anchors, each hearing 7: 400/8 = 50 Hz, 3 packets each, plus 4 x 50 Hz P2P: 1400 down, plus
+    # the body state at 100 Hz in 2 packets (PLANT_STATE)
+    assert need.down == pytest.approx(1400.0 + 200.0)
 
 
 def test_the_spec_table_four_anchors_three_neighbours() -> None:
     sc = load_scenario("afc_converge")
     sc = dataclasses.replace(sc, anchors=load_anchor_layout("cage4"), p2p=P2pSpec("rate", 50.0, 0.002))
     need = lc.needed(sc, lc.RADIO, None, log_hz=0.0, dut_tx_hz=0.0, version=2)
-    # 4 anchors, each hearing 3: 400/4 = 100 -> clamped 50 Hz, 2 packets each, plus 3 x 50 Hz P2P: 550 down
-    assert need.down == pytest.approx(550.0)
+    # 4 anchors, each hearing 3: 400/4 = 100 -> clamped 50 Hz, 2 packets each, plus 3 x 50 Hz P2P: 550 down,
+    # plus PLANT_STATE's 200
+    assert need.down == pytest.approx(550.0 + 200.0)
 
 
 def test_a_scenario_that_cannot_fit_the_radio_is_refused_with_the_numbers() -> None:
