@@ -29,14 +29,22 @@
  * a tick runs after it (an injected frame or body state for that time runs before both, sitl.c's
  * order). Before the first body state the IMU reports a level drone at rest.
  *
- * quadIsFlying (supervisorIsFlying(), which kalmanCorePredict takes): the firmware's supervisor
- * says flying once the motors' thrust shows the drone airborne; cf-sitl has no motors, so it
- * says flying while the body is more than SITL_AIRBORNE_M above the height of the first body
- * state (the drone's start on the floor; sitl.flying = 1, the default). In flight kalman_core
- * takes the accelerometer's z axis as thrust and gets lateral acceleration from the attitude (the
- * gyro's), so a lateral acceleration without tilt (the ideal tracker's, hil/plant.py) is process
- * noise to it, as a real Crazyflie's estimator treats it; on the ground it uses all three axes.
- * sitl.flying = 0 (never) or 2 (always) pin it, for measurements.
+ * quadIsFlying (supervisorIsFlying(), which kalmanCorePredict takes) selects kalman_core's motion
+ * model. In flight it takes the accelerometer's z axis as thrust and gets lateral acceleration
+ * from the attitude only (a quadrotor accelerates sideways by tilting, which the gyro sees); on
+ * the ground it integrates all three accelerometer axes. The firmware's supervisor says flying
+ * once the motors' thrust shows the drone airborne; cf-sitl has no motors, so (sitl.flying = 2,
+ * the default) it says flying while the latest body state is airborne, more than SITL_AIRBORNE_M
+ * above the first one's height (the start on the floor), AND its specific force lies on the body's
+ * z axis within SITL_THRUST_AXIS_MS2, i.e. while the body moves as the flight model assumes. A
+ * flying 6-DoF plant (specific force along the thrust axis but for drag) is in flight from
+ * take-off to landing, as on a Crazyflie; the ideal tracker of hil/plant.py, which accelerates
+ * sideways without tilting, is in the ground model while it accelerates sideways, the one model
+ * its IMU agrees with. Measured on afc_converge (xy estimate error after engage, 6 s): 0.036 m
+ * with the ground model throughout (sitl.flying = 0), 0.87 m with the firmware's rule alone
+ * (sitl.flying = 1: airborne; the filter, seeing no tilt, cannot follow the tracker's sideways
+ * acceleration), 0.048 m with the default; docs/crazyflie.md §10. sitl.flying = 3 is always
+ * flying.
  *
  * The estimate (stateEstimate, stabilizer.roll/pitch/yaw) is the Kalman task's externalised state
  * (fc.posSource = uwb) or the latest ideal sample from the bench (fc.posSource = ideal); it is

@@ -201,5 +201,6 @@ def check(load: LinkLoad) -> None:
                                 "rates, throttle fc.p2pTxRate, or use a faster link")
 
 
-__all__ = ["PLANT_STATE_COST", "RADIO", "RTT", "SERIAL", "UDP", "USB", "AnchorCost", "Link", "LinkCapacityError", "LinkLoad",
-           "anchor_packets", "check", "dut_tx_hz", "link_version", "measured_anchor_packets", "needed"]
+__all__ = ["PLANT_STATE_COST", "RADIO", "RTT", "SERIAL", "UDP", "USB", "AnchorCost", "Link",
+           "LinkCapacityError", "LinkLoad", "anchor_packets", "check", "dut_tx_hz", "link_version",
+           "measured_anchor_packets", "needed"]

@@ -315,7 +315,8 @@ def _from_fixed(data: bytes, unit: float, nbytes: int, count: int) -> tuple[floa
                  for k in range(count))
 
 
-LEVEL_STATE = PlantState(0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+_ZERO: Vec3 = (0.0, 0.0, 0.0)
+LEVEL_STATE = PlantState(0, _ZERO, _ZERO, _ZERO, (1.0, 0.0, 0.0, 0.0), _ZERO)
 """A body at rest, level, at the origin (PLANT_STATE has one length: its cost on the link)."""
 
 
@@ -323,7 +324,8 @@ def plant_body(msg: PlantState) -> bytes:
     """The 38-byte PLANT_STATE body (§4)."""
     if len(msg.q) != 4:
         raise ValueError(f"plant.q: must be 4 numbers, got {len(msg.q)}")
-    return (_le(_uint(msg.dt_us, 24, "plant.dt_us"), 3) + _fixed(_vec(msg.pos, "plant.pos"), PLANT_POS_UNIT, 3, "plant.pos")
+    return (_le(_uint(msg.dt_us, 24, "plant.dt_us"), 3)
+            + _fixed(_vec(msg.pos, "plant.pos"), PLANT_POS_UNIT, 3, "plant.pos")
             + _fixed(_vec(msg.vel, "plant.vel"), PLANT_VEL_UNIT, 2, "plant.vel")
             + _fixed(_vec(msg.acc, "plant.acc"), PLANT_ACC_UNIT, 2, "plant.acc")
             + _fixed(msg.q, PLANT_Q_UNIT, 2, "plant.q")

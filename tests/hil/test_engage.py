@@ -1,8 +1,8 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The formation law starts when the plant engages: configure writes fc.formationControl = 0, the
 runner writes 1 at the scenario's ``swarm.engage_s`` (as in the thesis's flights, formation control
-is enabled after take-off). The DUT then issues no setpoint while the bench holds it, so cf-sitl's
-IMU, driven by its own velocity setpoints, reports no motion the plant does not make. A scenario
+is enabled after take-off). The DUT then issues no setpoint while the bench holds it, and its
+estimate follows the plant (cf-sitl's IMU is synthesised from the plant's body states). A scenario
 whose plant never engages (rates_p2p_vs_hybrid: the DUT held in place, its law profiled) has the
 law on from configure time."""
 

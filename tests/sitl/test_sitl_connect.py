@@ -71,8 +71,8 @@ PARAMS = {  # name: (type, read-only, default as cflib shows it)
     "tdoaEngine.logOthrId": ("uint8_t", False, "1"),
     "tdoa3.stddev": ("float", False, f32(0.15)),
     "sitl.radioId": ("uint8_t", True, "38"),
-    "sitl.imuTau": ("float", False, f32(0.25)),
     "sitl.imuNoise": ("uint8_t", False, "1"),
+    "sitl.flying": ("uint8_t", False, "2"),
     "stabilizer.estimator": ("uint8_t", False, "2"),
     "stabilizer.controller": ("uint8_t", False, "0"),
     **{f"{group}.{name}": ("float", False, f32(value))
