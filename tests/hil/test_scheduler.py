@@ -12,6 +12,8 @@ import pytest
 from emulator.scenario import load_scenario
 from emulator.world import World
 from hil.dut.base import Dut
+from hil.link import frames as lf
+from hil.plant import BodyState
 from hil.scheduler import LockstepScheduler, RealtimeScheduler, Window
 
 pytestmark = pytest.mark.sitl
@@ -85,3 +87,33 @@ def test_realtime_scheduler_sends_on_the_wall_clock_and_measures_its_jitter(sitl
     assert final.ack is not None
     assert not final.problems, final.problems
     assert final.ack.frames == scheduler._sent > 300
+
+
+def test_body_states_go_to_a_dut_that_takes_them(sitl_dut: Dut, monkeypatch: pytest.MonkeyPatch) -> None:
+    """cf-sitl announces PLANT_STATE: each window's body states go before its ADVANCE, timed from the
+    window base, and cf-sitl takes them without an error; a DUT that does not announce it gets none."""
+    scheduler = LockstepScheduler(sitl_dut.link, sitl_dut.alive)
+    scheduler.start()
+    assert scheduler.plant_state
+    sent: list[lf.Down] = []
+    send = sitl_dut.link.send
+
+    def spy(msg: lf.Down) -> None:
+        sent.append(msg)
+        send(msg)
+
+    monkeypatch.setattr(sitl_dut.link, "send", spy)
+    level = (1.0, 0.0, 0.0, 0.0)
+    for k in range(1, 11):
+        t0 = (k - 1) * WINDOW_S
+        bodies = [BodyState(t0 + h, (0.0, 0.0, 0.5), (0.0, 0.0, 0.0), (0.1, 0.0, 0.0), level, (0.0, 0.0, 0.2))
+                  for h in (0.0, 0.005)]
+        window = scheduler.window(k * WINDOW_S, [], bodies=bodies)
+        assert not window.problems and window.ack is not None
+    states = [m for m in sent if isinstance(m, lf.PlantState)]
+    assert len(states) == 20 and [s.dt_us for s in states[:2]] == [0, 5000]
+    assert states[0].acc == (0.1, 0.0, 0.0) and states[0].omega == (0.0, 0.0, 0.2)
+    sent.clear()
+    scheduler.plant_state = False
+    scheduler.window(11 * WINDOW_S, [], bodies=bodies)
+    assert not any(isinstance(m, lf.PlantState) for m in sent)

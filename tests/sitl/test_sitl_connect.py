@@ -40,7 +40,7 @@ LOG_VARS = {
     **{("sitl", n): "uint32_t" for n in ("uwbRx", "tdoaBad", "otherRx", "ekfUpdates", "ekfRejected",
                                           "radioEvents", "txCount", "linkErrors", "queueFull",
                                           "crtpRx", "crtpIgnored", "foreignDropped", "bodyCmds",
-                                          "bodyRefused", "memWrites")},
+                                          "bodyRefused", "memWrites", "plantStates", "plantRefused")},
 }
 
 

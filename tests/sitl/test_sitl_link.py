@@ -16,7 +16,8 @@ from hil.link.cflib_transport import AppLink
 
 from .conftest import LogCollector, set_param
 
-ALL_CAPS = 0x3F
+ALL_CAPS = 0xBF
+"""cf-sitl announces every capability but COMPACT (bit 6: it keeps version 2 over UDP)."""
 
 
 def anchor_frame(anchor_id: int, remotes: int, seq: int = 1) -> bytes:

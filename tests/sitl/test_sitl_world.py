@@ -6,8 +6,11 @@ back into the world, and the stationary DUT's estimate is accurate.
 Accuracy (lps_static, the DUT stationary at two of its four positions, a cf-sitl per case with the
 DUT agent's radio id): the RMSE of stateEstimate (x, y, z) against the true position, over the log
 samples from ``SETTLE_S`` of DUT time on (the EKF starts at the origin and needs that long to
-converge), is at most 0.02 m on the noise-free channel and 0.10 m on the scenario's default
-line-of-sight channel (thesis table 3.4: 0.04-0.08 m RMSE per drone in flight).
+converge), is at most 0.02 m with no noise at all (the noise-free channel and cf-sitl's IMU exact,
+sitl.imuNoise = 0: what is left is the stack's own error) and 0.10 m on the scenario's default
+line-of-sight channel with the BMI088's noise and offsets (thesis table 3.4: 0.04-0.08 m RMSE per
+drone in flight). With the noise-free channel but the BMI088's zero-g offset (+-20 mg) the DUT at
+rest, in kalman_core's ground model, reads about 0.02 m either way of the limit, seed by seed.
 """
 
 from __future__ import annotations
@@ -25,27 +28,28 @@ from emulator.world import World
 from hil.link import frames as lf
 from hil.link.cflib_transport import AppLink
 
-from .conftest import LogCollector, connected, running_sitl
+from .conftest import LogCollector, connected, running_sitl, set_param
 
 WINDOW_US = 10_000
 SECONDS = 5
 LOG_PERIOD_MS = 100
 SETTLE_S = 2.0
 ESTIMATE = ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z")
-CHANNELS: dict[str, tuple[ChannelParams | None, float]] = {
-    "noise_free": (NOISE_FREE, 0.02),
-    "default": (None, 0.10),
+CHANNELS: dict[str, tuple[ChannelParams | None, bool, float]] = {
+    "noise_free": (NOISE_FREE, False, 0.02),
+    "default": (None, True, 0.10),
 }
-"""Channel (None: the scenario's own, the default line-of-sight model) and the RMSE limit (m)."""
+"""Channel (None: the scenario's own, the default line-of-sight model), the IMU's noise on, and the
+RMSE limit (m)."""
 
 
 @pytest.mark.parametrize("variant", ["p1", "p3"])
 @pytest.mark.parametrize("channel", list(CHANNELS))
 def test_stationary_estimate_rmse(sitl_binary: Path, tmp_path: Path, variant: str, channel: str) -> None:
-    params, limit = CHANNELS[channel]
+    params, imu_noise, limit = CHANNELS[channel]
     scenario = load_scenario("lps_static", variant)
     world = World(scenario, seed=1, channel=params)
-    rmse, settled, _ = run_lockstep(sitl_binary, tmp_path, world)
+    rmse, settled, _ = run_lockstep(sitl_binary, tmp_path, world, imu_noise)
     measured = (f"lps_static {variant}, {channel} channel: estimate RMSE {rmse:.4f} m over {settled} "
                 f"samples from t = {SETTLE_S:g} s, limit {limit} m")
     print(measured)
@@ -64,14 +68,17 @@ def test_lockstep_runs_repeat_exactly(sitl_binary: Path, tmp_path: Path) -> None
 Samples = list[tuple[int, dict[str, float]]]
 
 
-def run_lockstep(binary: Path, tmp_path: Path, world: World) -> tuple[float, int, Samples]:
+def run_lockstep(binary: Path, tmp_path: Path, world: World,
+                 imu_noise: bool = True) -> tuple[float, int, Samples]:
     """Runs ``world`` for SECONDS in lockstep with a fresh cf-sitl (the DUT's radio id, started frozen
-    with --lockstep); checks the link delivered every frame and the stack decoded them; returns
-    (RMSE in m, settled samples, every sample)."""
+    with --lockstep; sitl.imuNoise = ``imu_noise``); checks the link delivered every frame and the
+    stack decoded them; returns (RMSE in m, settled samples, every sample)."""
     dut = world.dut_name
     with (running_sitl(binary, "--radio-id", dut, "--lockstep") as sitl,
           connected(sitl.uri, tmp_path / "cache") as scf):
         link = AppLink(scf.cf)
+        if not imu_noise:
+            set_param(scf.cf, "sitl.imuNoise", 0)
         try:
             t0 = link.hello(caps=int(lf.Cap.TX_MIRROR), lockstep=True).now_us
             log = LogCollector(scf.cf, "estimate", LOG_PERIOD_MS,
