@@ -68,7 +68,8 @@ typedef struct {
 } kt_t;
 
 /* Default parameters, then the task's start at now_ms (estimatorKalmanInit, first prediction due
- * at once); quad_is_flying is what supervisorIsFlying() would say, for every prediction. */
+ * at once); quad_is_flying is what supervisorIsFlying() says (the caller updates k->quad_is_flying
+ * before a round when the verdict changes; drone.h decides it from the body state). */
 void kt_init(kt_t *k, uint32_t now_ms, bool quad_is_flying);
 /* estimatorKalmanInit at now_ms with the current parameters, the state externalised at once. */
 void kt_reset(kt_t *k, uint32_t now_ms);
