@@ -43,7 +43,7 @@
  * its IMU agrees with. Measured on afc_converge (xy estimate error after engage, 6 s): 0.036 m
  * with the ground model throughout (sitl.flying = 0), 0.87 m with the firmware's rule alone
  * (sitl.flying = 1: airborne; the filter, seeing no tilt, cannot follow the tracker's sideways
- * acceleration), 0.048 m with the default; docs/crazyflie.md §10. sitl.flying = 3 is always
+ * acceleration), 0.048 m with the default; docs/crazyflie.md §10.2. sitl.flying = 3 is always
  * flying.
  *
  * The estimate (stateEstimate, stabilizer.roll/pitch/yaw) is the Kalman task's externalised state
