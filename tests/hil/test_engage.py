@@ -42,9 +42,15 @@ def test_configure_leaves_the_law_off_until_the_plant_engages() -> None:
 def test_no_setpoint_before_engage_and_the_estimate_follows(tmp_path: Path) -> None:
     engage_s = load_scenario(SCENARIO, None).swarm.engage_s
     assert 0.0 < engage_s < RUN_S
-    result = run_scenario(SCENARIO, None, RunOptions(record_dir=tmp_path, report=False, duration_s=RUN_S))
+    blocks = {"imu": (500, ("sitl.plantStates", "sitl.plantRefused"))}
+    result = run_scenario(SCENARIO, None, RunOptions(record_dir=tmp_path, report=False, duration_s=RUN_S,
+                                                     extra_log_blocks=blocks))
     assert result.failure is None
     recording = Recording.open(result.path)
+    # the bench sent cf-sitl its body state at dut.body_rate_hz (100 Hz), all taken for the IMU
+    _, dut_ms, imu = recording.log("imu")
+    assert imu["sitl.plantRefused"][-1] == 0
+    assert abs(imu["sitl.plantStates"][-1] - 100 * dut_ms[-1] / 1000) <= 2
     t_setpoint = recording.setpoints()["t_s"]
     assert t_setpoint.size > 100
     assert t_setpoint.min() >= engage_s
