@@ -9,10 +9,12 @@ Order (nothing starts before every input is valid):
 2. start the DUT (cf-sitl, or connect a Crazyflie) and open the recording;
 3. configure the DUT (:mod:`hil.dut.configure`): HELLO (lockstep on SITL), formation-table upload,
    params, log blocks;
-4. the loop, one window at a time: ``world.advance`` -> UWB_RX (+ IDEAL_POS) -> ADVANCE -> ACK;
+4. the loop, one window at a time: ``world.advance`` -> UWB_RX (+ IDEAL_POS, + PLANT_STATE: the
+   plant's body state at ``dut.body_rate_hz`` for the DUT's IMU, predicted for the window, to a
+   DUT that takes it) -> ADVANCE -> ACK;
    SETPOINT -> plant, UWB_TX -> ``world.inject_tx``, log samples, truth at 100 Hz, scenario
-   events and faults (emulator.faults) and fc.missingDrone at ``dut.missing_from_s`` on /events,
-   bench health;
+   events and faults (emulator.faults), fc.formationControl = 1 when the plant engages and
+   fc.missingDrone at ``dut.missing_from_s`` on /events, bench health;
 5. the budgets judged on the recording (``/budgets``), the table printed, the report written.
 
 A DUT that stops answering ends the run with "DUT link lost at t = … s" and a finished, valid
@@ -57,11 +59,12 @@ from hil.budgets.spec import (
 )
 from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
+from hil.dut.configure import ENGAGE_PARAM, law_on_s
 from hil.dut.registry import live_kind
 from hil.link import capacity
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
-from hil.plant import Body, Plant
+from hil.plant import Body, BodyState, Plant
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import check_free, part_path
 from hil.recording.schema import RUN_COMPLETED
@@ -270,12 +273,15 @@ class _Loop:
         self.problems: list[str] = []
         self.notes: list[str] = []
         self.t_s = 0.0
+        self._law_on_s = law_on_s(sc)
+        self._law_pending = self._law_on_s > 0.0
         self._missing_done = sc.dut.missing_from_s is None or not sc.dut.ral
         self._events = sorted([(e.t_s, event_text(sc, e)) for e in sc.events] + sc.faults.timeline(),
                               key=lambda event: event[0])
         """(t_s, text) of the scenario's events and faults (emulator.faults), for /events."""
         self._next_truth = 0.0
         self._next_health = HEALTH_PERIOD_S
+        self._bodies_sent = 0
 
     # -- set-up ------------------------------------------------------------------------------------
     def configure(self, blob: bytes) -> None:
@@ -307,7 +313,7 @@ class _Loop:
             if sc.dut.positioning == "ideal":
                 pos, vel = self.plant.state(self.t_s)
                 ideal = ((pos[0], pos[1], pos[2]), (vel[0], vel[1], vel[2]))
-            window = self.scheduler.window(t_end, frames, ideal)
+            window = self.scheduler.window(t_end, frames, ideal, self.bodies(t_end))
             injected = self.rec.recorder.injected
             started = time.perf_counter()
             for r in frames:
@@ -324,12 +330,28 @@ class _Loop:
             self.record_problems(self.scheduler.finish())
         self.record_health(force=True)
 
+    def bodies(self, t_end_s: float) -> list[BodyState]:
+        """The DUT's body states at multiples of 1 / ``dut.body_rate_hz`` in [window start,
+        ``t_end_s``), predicted by the plant (none unless the DUT takes PLANT_STATE)."""
+        if not self.scheduler.plant_state:
+            return []
+        period = 1.0 / self.scenario.dut.body_rate_hz
+        out: list[BodyState] = []
+        while self._bodies_sent * period < t_end_s - 1e-9:
+            out.append(self.plant.body(self._bodies_sent * period))
+            self._bodies_sent += 1
+        return out
+
     def before_window(self, t_s: float) -> None:
         """Scenario events and the bench's own param changes due at the window start."""
         sc = self.scenario
         while self._events and self._events[0][0] <= t_s + 1e-9:
             at, text = self._events.pop(0)
             self.rec.put(self.rec.recorder.event, _ns(at), "scenario", text)
+        if self._law_pending and t_s >= self._law_on_s - 1e-9:  # the law starts when the plant engages
+            self._law_pending = False
+            self.dut.set_param(ENGAGE_PARAM, 1)
+            self.rec.put(self.rec.recorder.event, _ns(t_s), "bench", f"{ENGAGE_PARAM} = 1 (engage)")
         if not self._missing_done and sc.dut.missing_from_s is not None and sc.dut.missing_agent is not None \
                 and t_s >= sc.dut.missing_from_s - 1e-9:
             self._missing_done = True

@@ -256,9 +256,10 @@ static void test_bench_takes_over(void)
   sitl_link_lost(&s, false); /* the next client finds cf-sitl standalone again */
   setpoint(8, 1.0f, 0.0f, 0.0f, 0.0f);
   CHECK(s.body.active);
+  const float start = s.drone.est_pos[0]; /* the body starts at the estimate, which moves on */
   (void)at(2000000);
   float x = s.body.pos[0], flown = s.body.distance_m;
-  CHECK(near(x, s.drone.est_pos[0] + 1.0f, 1e-4f));
+  CHECK(near(x, start + 1.0f, 1e-4f));
   sitl_link_lost(&s, false); /* the body holds where it is, its path length kept */
   CHECK(s.body.active && s.body.mode == SITL_BODY_HOLD);
   CHECK(at(3000000)[0] == x && s.body.distance_m == flown);

@@ -40,7 +40,7 @@ LOG_VARS = {
     **{("sitl", n): "uint32_t" for n in ("uwbRx", "tdoaBad", "otherRx", "ekfUpdates", "ekfRejected",
                                           "radioEvents", "txCount", "linkErrors", "queueFull",
                                           "crtpRx", "crtpIgnored", "foreignDropped", "bodyCmds",
-                                          "bodyRefused", "memWrites")},
+                                          "bodyRefused", "memWrites", "plantStates", "plantRefused")},
 }
 
 
@@ -71,8 +71,8 @@ PARAMS = {  # name: (type, read-only, default as cflib shows it)
     "tdoaEngine.logOthrId": ("uint8_t", False, "1"),
     "tdoa3.stddev": ("float", False, f32(0.15)),
     "sitl.radioId": ("uint8_t", True, "38"),
-    "sitl.ekfVelIn": ("uint8_t", False, "0"),
-    "sitl.ekfVelTau": ("float", False, f32(0.2)),
+    "sitl.imuNoise": ("uint8_t", False, "1"),
+    "sitl.flying": ("uint8_t", False, "2"),
     "stabilizer.estimator": ("uint8_t", False, "2"),
     "stabilizer.controller": ("uint8_t", False, "0"),
     **{f"{group}.{name}": ("float", False, f32(value))
