@@ -63,6 +63,53 @@ def build_id(binary: Path) -> str:
     return f"cf-sitl sha256:{hashlib.sha256(binary.read_bytes()).hexdigest()[:16]}"
 
 
+def launch(binary: Path, radio_id: int, seed: int, stderr: IO[str], *, lockstep: bool,
+           who: str = "cf-sitl:") -> tuple[subprocess.Popen[str], str]:
+    """Start ``binary`` on a free port (``--lockstep`` or real time), with ``--exit-on-stdin-eof``:
+    it dies with the bench, which holds its stdin. Returns the process and its URI once its
+    readiness line came (DutError, the process killed, if it did not or named another radio id;
+    ``who`` starts the message)."""
+    process = subprocess.Popen(
+        [str(binary), "--port", "0", "--radio-id", f"0x{radio_id:02x}", "--seed", str(seed),
+         *(["--lockstep"] if lockstep else []), "--exit-on-stdin-eof"],
+        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=stderr, text=True)
+    try:
+        return process, _ready(process, radio_id, stderr, who)
+    except DutError:
+        if process.poll() is None:
+            process.kill()
+        process.wait()
+        raise
+
+
+def _ready(process: subprocess.Popen[str], radio_id: int, stderr: IO[str], who: str) -> str:
+    stdout = process.stdout
+    if stdout is None:
+        raise DutError("cf-sitl: no stdout pipe")
+    with selectors.DefaultSelector() as selector:
+        selector.register(stdout, selectors.EVENT_READ)
+        if not selector.select(READY_TIMEOUT_S):
+            raise DutError(f"{who} printed no readiness line ({READY_FORM}) within {READY_TIMEOUT_S:g} s")
+    line = stdout.readline().strip()
+    match = READY.match(line)
+    if match is None:
+        code = process.poll()
+        ended = f", then exited with code {code}" if code is not None else ""
+        raise DutError(f"{who} printed {line!r} instead of {READY_FORM!r}{ended}{stderr_text(stderr)}")
+    if int(match.group(2), 16) != radio_id:
+        raise DutError(f"{who} asked for radio id 0x{radio_id:02x}, got 0x{match.group(2)}")
+    return match.group(1)
+
+
+def stderr_text(stderr: IO[str] | None) -> str:
+    """`` (stderr: <its last 500 characters>)``, or nothing if it is empty."""
+    if stderr is None:
+        return ""
+    stderr.seek(0)
+    text = stderr.read().strip()
+    return f" (stderr: {text[-500:]})" if text else ""
+
+
 class SitlDut(CflibDut):
     """cf-sitl as the DUT, with the radio id of the scenario's DUT agent."""
 
@@ -86,27 +133,9 @@ class SitlDut(CflibDut):
         binary = build_sitl() if self.binary is None else check_binary(self.binary, self.kind.name)
         self._firmware = build_id(binary)
         self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 (lives as long as the process)
-        self.process = subprocess.Popen(
-            [str(binary), "--port", "0", "--radio-id", f"0x{self.radio_id:02x}", "--seed", str(self.seed),
-             "--lockstep", "--exit-on-stdin-eof"],
-            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr, text=True)
         who = f"--sitl-binary {self.binary} does not answer like cf-sitl:" if self.binary else "cf-sitl:"
-        stdout = self.process.stdout
-        if stdout is None:
-            raise DutError("cf-sitl: no stdout pipe")
-        with selectors.DefaultSelector() as selector:
-            selector.register(stdout, selectors.EVENT_READ)
-            if not selector.select(READY_TIMEOUT_S):
-                raise DutError(f"{who} printed no readiness line ({READY_FORM}) within {READY_TIMEOUT_S:g} s")
-        line = stdout.readline().strip()
-        match = READY.match(line)
-        if match is None:
-            code = self.process.poll()
-            ended = f", then exited with code {code}" if code is not None else ""
-            raise DutError(f"{who} printed {line!r} instead of {READY_FORM!r}{ended}{self._stderr_text()}")
-        if int(match.group(2), 16) != self.radio_id:
-            raise DutError(f"{who} asked for radio id 0x{self.radio_id:02x}, got 0x{match.group(2)}")
-        self.uri = match.group(1)
+        self.process, self.uri = launch(binary, self.radio_id, self.seed, self._stderr, lockstep=True,
+                                        who=who)
 
     def alive(self) -> str | None:
         if self.process is not None and (code := self.process.poll()) is not None:
@@ -142,11 +171,8 @@ class SitlDut(CflibDut):
         return DutInfo(self.kind.provenance, self.uri, self._firmware, self.kind.features)
 
     def _stderr_text(self) -> str:
-        if self._stderr is None:
-            return ""
-        self._stderr.seek(0)
-        text = self._stderr.read().strip()
-        return f" (stderr: {text[-500:]})" if text else ""
+        return stderr_text(self._stderr)
 
 
-__all__ = ["BINARY", "READY_FORM", "REPO", "SitlDut", "build_id", "build_sitl", "check_binary"]
+__all__ = ["BINARY", "READY_FORM", "REPO", "SitlDut", "build_id", "build_sitl", "check_binary", "launch",
+           "stderr_text"]
