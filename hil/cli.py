@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""The ``hil`` command: run, record, profile, replay, report, budgets, recover, list, linkbudget."""
+"""The ``hil`` command: run, record, profile, replay, report, budgets, recover, sitl, list, linkbudget."""
 
 from __future__ import annotations
 
@@ -272,6 +272,14 @@ LIST_WIDTH = 110
 """Lines of ``hil list`` wrap at this width."""
 
 
+def _cmd_sitl(args: argparse.Namespace) -> int:
+    # Imported here: hil.standalone needs Bitcraze's bindings (make cffirmware), no other command does.
+    from hil.standalone.run import StandaloneOptions, main  # noqa: PLC0415
+
+    binary = None if args.sitl_binary is None else check_binary(Path(args.sitl_binary), "sitl")
+    return main(StandaloneOptions(args.scenario, args.variant, args.port, args.seed, args.duration, binary))
+
+
 def _cmd_list(args: argparse.Namespace) -> int:
     budgets = load_budget_dir(args.budget_dir)
     lines = [f"Scenarios ({SCENARIO_DIR.parent.name}/{SCENARIO_DIR.name}/*.toml; hil run <name> "
@@ -429,6 +437,18 @@ def build_parser() -> argparse.ArgumentParser:
     budget.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
     budget.add_argument("--variant", help="only this variant")
     budget.set_defaults(func=_cmd_linkbudget)
+
+    sitl = sub.add_parser("sitl", help="a simulated Crazyflie in real time (cf-sitl, world, plant) for cflib "
+                                       "clients and cfclient on udp://127.0.0.1:<port>")
+    sitl.add_argument("--scenario", default="lps_static",
+                      help="the world: anchors and neighbours (default lps_static)")
+    sitl.add_argument("--variant", help="a variant of the scenario")
+    sitl.add_argument("--port", type=int, default=19850,
+                      help="UDP port on 127.0.0.1 (default 19850; 0: any free)")
+    sitl.add_argument("--seed", type=int, help="override the scenario's seed")
+    sitl.add_argument("--duration", type=float, help="stop after this many seconds (default: at Ctrl-C)")
+    sitl.add_argument("--sitl-binary", help="run this cf-sitl build instead of the bench's")
+    sitl.set_defaults(func=_cmd_sitl)
 
     listing = sub.add_parser("list", help="the scenarios (descriptions, variants, budgets) and the DUT kinds")
     listing.add_argument("--budget-dir", default=str(DEFAULT_BUDGET_DIR), help="budget TOML directory")
