@@ -23,8 +23,8 @@ commander, which then holds until told otherwise. Setpoints given to the plant:
 * position (type 7): POSITION (the plant's own position loop);
 * velocity world (type 8): VELOCITY; hover (type 10): VELOCITY with the xy velocity rotated from
   the body (yaw) frame, z held at ``zDistance``;
-* stop (type 0), legacy RPYT, notify-stop, HL stop, a lost client: the body holds where it is (a
-  real Crazyflie would cut its motors: the plant has none).
+* stop (type 0), legacy RPYT, notify-stop, HL stop, a lost client: the motors stop and the body
+  comes down to the floor below it (the plant has no free fall: its position loop takes it down).
 
 No commander watchdog (a body keeps its last command); external position is accepted and counted
 but moves nothing (the estimator in cf-sitl is fed by the bench's world). Spiral, the legacy
@@ -142,7 +142,7 @@ class Commander:
                 self.refused += 1
 
     def link_lost(self) -> None:
-        """The user's client went away: the body holds where it is, the planner stops."""
+        """The user's client went away: the planner stops, the body comes down to the floor."""
         with self._lock:
             cffirmware.plan_stop(self._planner)
             self._take_low(None)
@@ -173,7 +173,7 @@ class Commander:
         if self._low is not None:
             return self._low
         if self._hold_at is None:
-            self._hold_at = pos
+            self._hold_at = (pos[0], pos[1], 0.0)
         return self._make(lf.SetpointKind.POSITION, self._hold_at)
 
     # -- internals (under the lock) ----------------------------------------------------------------
@@ -187,7 +187,7 @@ class Commander:
 
     def _take_low(self, setpoint: lf.Setpoint | None, hover: tuple[float, float, float, float] | None = None,
                   yaw_rate: float = 0.0) -> bool:
-        """A low-level command (None with no hover: hold): it takes over from the planner."""
+        """A low-level command (None with no hover: motors off): it takes over from the planner."""
         if self._planning():
             cffirmware.plan_disable(self._planner)
         self._low, self._hover, self._yaw_rate = setpoint, hover, yaw_rate

@@ -17,7 +17,7 @@ cfclient) reaches the proxy's own loopback port as it would reach cf-sitl (docs/
   connect request (15:1) answered with the console line ``hil sitl busy: session owned by
   127.0.0.1:<port>`` and held until the session ends; null packets (cflib's scan probe) are
   answered to anyone. The session ends when its owner has been silent for 1 s: the proxy then
-  deletes the owner's log blocks in cf-sitl (log RESET), the commander holds the body, and the
+  deletes the owner's log blocks in cf-sitl (log RESET), the commander stops the motors, and the
   held request (if any) is served;
 * between sessions the proxy keeps cf-sitl's session (its own) alive with a link sink packet
   (15:2, which the firmware ignores) every KEEPALIVE_S.

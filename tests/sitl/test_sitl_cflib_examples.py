@@ -1,13 +1,15 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Every example in the cflib 0.1.34 wheel's ``examples/`` directory that needs no hardware deck,
-run unmodified against a fresh real-time cf-sitl, the URI given the way each example takes it
-(``uri_helper.uri_from_env``: ``$CFLIB_URI``), each with a bounded timeout and exit status 0.
+run unmodified against a fresh ``hil sitl`` (cf-sitl in real time behind the bench's CRTP proxy,
+with the emulated world and plant: :mod:`hil.standalone`, docs/crtp_cflib.md §10), the URI given
+the way each example takes it (``uri_helper.uri_from_env``: ``$CFLIB_URI``), each with a bounded
+timeout and exit status 0.
 
-The motion examples must move cf-sitl's standalone body (firmware/sitl/commander.h): after the
-example has gone, a second client reads ``sitl.bodyDist`` (the path length the body flew; it
-keeps its state when its client leaves) and ``sitl.bodyCmds``.
+The motion examples must move the DUT's body, as the bench sees it: its path length
+(``Standalone.path_m``) and the height it reached, with every flight packet understood by the
+bench's commander (Bitcraze's planner for the high-level ones).
 
-Cost: the short examples run in ``make test`` (about 20 s in all). The motion examples sleep
+Cost: the short examples run in ``make test`` (about 30 s in all). The motion examples sleep
 through their flight plans (20-60 s each, about 2 min together) and run only with
 ``CFLIB_EXAMPLES_LONG=1`` in the environment (a long target's switch, like ``SOAK_SECONDS``).
 ``logging/basiclog_sync.py`` is run and checked sample by sample in test_sitl_cflib_example.py.
@@ -18,13 +20,15 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import threading
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import cflib
 import pytest
 
-from .conftest import LogCollector, Sitl, connected
+from hil.standalone.run import Standalone, StandaloneOptions
 
 EXAMPLES = Path(cflib.__file__).resolve().parent.parent / "examples"
 LONG = os.environ.get("CFLIB_EXAMPLES_LONG") == "1"
@@ -36,6 +40,7 @@ class Example:
     timeout_s: float
     says: str            # a line part the example prints when it did its job
     flies_m: float = 0.0  # the least path length the body must have flown (motion examples)
+    rises_m: float = 0.0  # the least height the body must have reached (motion examples)
     long: bool = False
 
 
@@ -47,13 +52,14 @@ RUN = [
     Example("step-by-step/sbs_connect_log_param.py", 60, "stabilizer.estimator set at number: 1"),
     # forward/back 0.8 m each, up/down 0.5 m each, right/left 0.5 m each, half a circle of r 0.5 m,
     # 1.1 m of move_distance, 0.5 m of start_left, the take-off and landing: well over 5 m
-    Example("autonomy/motion_commander_demo.py", 120, "Doing other work", flies_m=5.0, long=True),
+    Example("autonomy/motion_commander_demo.py", 120, "Doing other work", flies_m=5.0, rises_m=0.25,
+            long=True),
     # takeoff to 1 m, the figure 8 (relative), landing: over 5 m
     Example("autonomy/autonomous_sequence_high_level.py", 120, "The sequence is 7.3 seconds long",
-            flies_m=5.0, long=True),
+            flies_m=5.0, rises_m=0.9, long=True),
     # take-off to 0.4 m, then a 1 m square at 1.2 m: over 6 m
     Example("autonomy/autonomous_sequence.py", 180, "Setting position (0.0, 0.0, 0.0, 0)", flies_m=6.0,
-            long=True),
+            rises_m=1.1, long=True),
 ]
 
 SKIP = {
@@ -76,23 +82,25 @@ def test_every_example_is_run_or_skipped_with_a_reason() -> None:
     assert not {e.path for e in RUN} & set(SKIP)
 
 
-def body_flown(uri: str, cache: Path) -> dict[str, float]:
-    """The standalone body's path length and command counts, read by a client of its own."""
-    with connected(uri, cache) as scf:
-        names = ["sitl.bodyDist", "sitl.bodyCmds", "sitl.bodyRefused", "sitl.memWrites"]
-        log = LogCollector(scf.cf, "body", 10, names)
-        log.start()
-        _, data = log.wait_samples(1)[-1]
-        log.stop()
-    return {name: float(value) for name, value in data.items()}
+@pytest.fixture
+def hil_sitl(sitl_binary: Path) -> Iterator[Standalone]:
+    """``hil sitl`` on a free port (the default scenario's world), its loop in a thread."""
+    with Standalone(StandaloneOptions(port=0, sitl_binary=sitl_binary)) as standalone:
+        loop = threading.Thread(target=standalone.run, name="hil sitl", daemon=True)
+        loop.start()
+        try:
+            yield standalone
+        finally:
+            standalone.stop()
+            loop.join(timeout=10.0)
 
 
 @pytest.mark.parametrize("example", RUN, ids=[e.path for e in RUN])
-def test_example_runs_unmodified(example: Example, sitl: Sitl, tmp_path: Path) -> None:
+def test_example_runs_unmodified(example: Example, hil_sitl: Standalone, tmp_path: Path) -> None:
     if example.long and not LONG:
         pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
     script = EXAMPLES / example.path
-    env = {**os.environ, "CFLIB_URI": sitl.uri}
+    env = {**os.environ, "CFLIB_URI": hil_sitl.uri}
     done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True,
                           text=True, timeout=example.timeout_s, check=False)
     output = done.stdout + done.stderr
@@ -100,7 +108,8 @@ def test_example_runs_unmodified(example: Example, sitl: Sitl, tmp_path: Path) -
     assert example.says in done.stdout, output[-3000:]
     assert "Traceback" not in output, output[-3000:]
     if example.flies_m > 0:
-        body = body_flown(sitl.uri, tmp_path / "probe-cache")
-        assert body["sitl.bodyCmds"] > 0, body
-        assert body["sitl.bodyRefused"] == 0, body
-        assert body["sitl.bodyDist"] >= example.flies_m, body
+        commander = hil_sitl.commander
+        assert commander.commands > 0 and commander.refused == 0, (commander.commands, commander.refused)
+        assert hil_sitl.path_m >= example.flies_m, hil_sitl.path_m
+        assert hil_sitl.top_m >= example.rises_m, hil_sitl.top_m
+        assert hil_sitl.position()[2] < 0.1, hil_sitl.position()  # it landed

@@ -1,0 +1,147 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""``hil sitl`` (hil/standalone, docs/crtp_cflib.md §10): the bench's commander on Bitcraze's
+planner, the CRTP proxy's sessions, a cflib client flying the body, and the command's Ctrl-C.
+
+Cost: about 15 s (two short real-time runs and one CLI start)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import struct
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from emulator.neighbours import SwarmParams
+from hil.link import frames as lf
+from hil.plant import Plant
+from hil.standalone.commander import PORT_HL, PORT_SETPOINT_GENERIC, Commander
+from hil.standalone.run import Standalone, StandaloneOptions
+
+from .conftest import REPO, connected
+
+DT_S = 0.01
+
+
+def fly(commander: Commander, plant: Plant, t0: float, t1: float) -> float:
+    """Runs the commander and the plant from t0 to t1 as the loop does; the time reached."""
+    t = t0
+    while t < t1 - 1e-9:
+        plant.apply(t, commander.setpoint(t, plant.position(t)))
+        t = round(t + DT_S, 9)
+        plant.commit(t)
+    return t
+
+
+def test_high_level_commander_flies_bitcrazes_plan() -> None:
+    params = SwarmParams()
+    plant = Plant((0.0, 0.0, 0.0), params, 1.0, 3, 0.0)
+    commander = Commander(params.leader_kp, params.tau_s)
+    t = fly(commander, plant, 0.0, 0.1)
+    commander.handle(PORT_HL, 0, struct.pack("<BBff?f", 7, 0, 1.0, 0.0, False, 2.0))  # takeoff 2
+    t = fly(commander, plant, t, 2.5)
+    assert plant.position(t)[2] == pytest.approx(1.0, abs=0.01)
+    # go_to 2, relative, 0.5 m along x in 1 s
+    commander.handle(PORT_HL, 0, struct.pack("<BBBBfffff", 12, 0, 1, 0, 0.5, 0.0, 0.0, 0.0, 1.0))
+    t = fly(commander, plant, t, 3.5)
+    assert plant.position(t)[:2] == pytest.approx((0.5, 0.0), abs=0.02)
+    # a one-piece trajectory in the memory: x(t) = 0.1 t over 2 s, relative to where the body is
+    piece = [0.0, 0.1, *[0.0] * 6] + [0.0] * 24 + [2.0]
+    commander.memory_write(0, struct.pack("<33f", *piece))
+    commander.handle(PORT_HL, 0, struct.pack("<BBBBIB", 6, 1, 1, 0, 0, 1))  # define trajectory 1
+    commander.handle(PORT_HL, 0, struct.pack("<BBBBBBf", 13, 0, 1, 0, 0, 1, 1.0))  # start it, relative
+    t = fly(commander, plant, t, 6.0)
+    assert plant.position(t)[0] == pytest.approx(0.7, abs=0.02)
+    commander.handle(PORT_HL, 0, struct.pack("<BBff?f", 8, 0, 0.0, 0.0, False, 2.0))  # land 2
+    t = fly(commander, plant, t, 8.5)
+    assert plant.position(t)[2] == pytest.approx(0.0, abs=0.01)
+    assert (commander.commands, commander.refused) == (5, 0)
+
+
+def test_low_level_setpoints_take_over_and_the_floor_holds() -> None:
+    params = SwarmParams()
+    plant = Plant((0.0, 0.0, 0.0), params, 1.0, 3, 0.0)
+    commander = Commander(params.leader_kp, params.tau_s)
+    down = struct.pack("<Bffff", 8, 0.0, 0.0, -0.5, 0.0)  # world velocity down, from the floor
+    commander.handle(PORT_SETPOINT_GENERIC, 0, down)
+    t = fly(commander, plant, 0.0, 1.0)
+    assert plant.position(t)[2] == pytest.approx(0.0, abs=1e-6)
+    hover = struct.pack("<Bffff", 10, 0.5, 0.0, 90.0, 0.5)  # 0.5 m/s forward at 0.5 m, turning left
+    commander.handle(PORT_SETPOINT_GENERIC, 0, hover)
+    t = fly(commander, plant, t, 2.0)
+    x, y, z = plant.position(t)
+    assert z == pytest.approx(0.5, abs=0.05) and y > 0.05  # the body turned left while flying forward
+    commander.handle(PORT_SETPOINT_GENERIC, 0, bytes([0]))  # stop: the motors stop, the body comes down
+    sp = commander.setpoint(t, plant.position(t))
+    assert sp.kind == lf.SetpointKind.POSITION and sp.v == (x, y, 0.0)
+    t = fly(commander, plant, t, 4.0)
+    assert plant.position(t)[2] == pytest.approx(0.0, abs=0.03)  # the plant's lag: no ground contact
+    assert commander.refused == 0
+
+
+@pytest.fixture
+def hil_sitl(sitl_binary: Path) -> Iterator[Standalone]:
+    with Standalone(StandaloneOptions(port=0, sitl_binary=sitl_binary)) as standalone:
+        loop = threading.Thread(target=standalone.run, daemon=True)
+        loop.start()
+        try:
+            yield standalone
+        finally:
+            standalone.stop()
+            loop.join(timeout=10.0)
+
+
+def test_a_cflib_client_flies_the_body_and_a_second_is_refused(hil_sitl: Standalone,
+                                                               tmp_path: Path) -> None:
+    with connected(hil_sitl.uri, tmp_path / "cache") as scf:
+        assert hil_sitl.proxy is not None
+        owner = hil_sitl.proxy.owner
+        assert owner is not None
+        # a second client: its connect request is answered with the refusal on the console port
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as other:
+            other.settimeout(5.0)
+            other.sendto(bytes([0xF1]), ("127.0.0.1", hil_sitl.proxy.port))
+            text = b""
+            while not text.endswith(b"\n"):
+                packet = other.recv(64)
+                assert packet[0] >> 4 == 0  # the console port
+                text += packet[1:]
+            assert text == f"hil sitl busy: session owned by {owner[0]}:{owner[1]}\n".encode()
+        assert hil_sitl.proxy.owner == owner
+        hl = scf.cf.high_level_commander
+        hl.takeoff(0.5, 1.0)
+        time.sleep(1.6)
+        assert hil_sitl.position()[2] == pytest.approx(0.5, abs=0.05)
+        hl.go_to(0.3, 0.0, 0.0, 0.0, 0.8, relative=True)
+        time.sleep(1.3)
+        hl.land(0.0, 1.0)
+        time.sleep(1.6)
+    assert hil_sitl.position()[2] == pytest.approx(0.0, abs=0.05)
+    assert hil_sitl.path_m > 1.2
+    assert hil_sitl.commander.refused == 0
+    assert hil_sitl.proxy is not None and hil_sitl.proxy.stats.foreign_dropped >= 1
+
+
+def test_ctrl_c_ends_hil_sitl_with_one_line(sitl_binary: Path) -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "sitl", "--port", "0", "--sitl-binary",
+                             str(sitl_binary)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    try:
+        assert proc.stdout is not None
+        ready = proc.stdout.readline()
+        assert ready.startswith("hil sitl ready udp://127.0.0.1:"), ready
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130
+    assert err.strip().count("\n") == 0 and err.startswith("hil sitl: stopped (Ctrl-C)"), err
