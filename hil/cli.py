@@ -277,7 +277,11 @@ def _cmd_sitl(args: argparse.Namespace) -> int:
     from hil.standalone.run import StandaloneOptions, main  # noqa: PLC0415
 
     binary = None if args.sitl_binary is None else check_binary(Path(args.sitl_binary), "sitl")
-    return main(StandaloneOptions(args.scenario, args.variant, args.port, args.seed, args.duration, binary))
+    if not is_loopback(args.host):
+        print(f"hil sitl: listening on {args.host}: any machine that reaches it can fly the simulated "
+              "Crazyflie", file=sys.stderr)
+    return main(StandaloneOptions(args.scenario, args.variant, args.port, args.seed, args.duration, binary,
+                                  host=args.host))
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -445,6 +449,8 @@ def build_parser() -> argparse.ArgumentParser:
     sitl.add_argument("--variant", help="a variant of the scenario")
     sitl.add_argument("--port", type=int, default=19850,
                       help="UDP port on 127.0.0.1 (default 19850; 0: any free)")
+    sitl.add_argument("--host", default="127.0.0.1",
+                      help="address to listen on (default 127.0.0.1: this machine only)")
     sitl.add_argument("--seed", type=int, help="override the scenario's seed")
     sitl.add_argument("--duration", type=float, help="stop after this many seconds (default: at Ctrl-C)")
     sitl.add_argument("--sitl-binary", help="run this cf-sitl build instead of the bench's")

@@ -59,12 +59,14 @@ class StandaloneOptions:
     scenario: str = DEFAULT_SCENARIO
     variant: str | None = None
     port: int = DEFAULT_PORT
-    """The user's UDP port on 127.0.0.1 (0: a free one)."""
+    """The user's UDP port (0: a free one)."""
     seed: int | None = None
     duration_s: float | None = None
     """Run this long, then stop (None: until stopped)."""
     sitl_binary: Path | None = None
     window_s: float = WINDOW_S
+    host: str = "127.0.0.1"
+    """The address the user's port is bound to: this machine only unless asked."""
 
 
 def ground_start(scenario: Scenario) -> Vec3:
@@ -122,7 +124,7 @@ class Standalone:
         self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 (lives as long as the process)
         self._process, sitl_uri = launch(binary, self.scenario.dut.radio_id, self.seed, self._stderr,
                                          lockstep=False)
-        self.proxy = CrtpProxy(int(sitl_uri.rsplit(":", 1)[1]), self.commander, opts.port)
+        self.proxy = CrtpProxy(int(sitl_uri.rsplit(":", 1)[1]), self.commander, opts.port, opts.host)
         self.proxy.start()
         self.scheduler = RealtimeScheduler(self.proxy.link, self.alive)
         ack = self.scheduler.start()

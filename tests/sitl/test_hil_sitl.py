@@ -145,3 +145,38 @@ def test_ctrl_c_ends_hil_sitl_with_one_line(sitl_binary: Path) -> None:
             proc.wait()
     assert proc.returncode == 130
     assert err.strip().count("\n") == 0 and err.startswith("hil sitl: stopped (Ctrl-C)"), err
+
+
+def _running(pid: int) -> bool:
+    """True while ``pid`` runs (a zombie waiting to be reaped does not)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text(encoding="ascii").rsplit(")", 1)[1].split()[0] != "Z"
+    except FileNotFoundError:
+        return False
+
+
+def _children(pid: int) -> list[int]:
+    text = Path(f"/proc/{pid}/task/{pid}/children").read_text(encoding="ascii")
+    return [int(p) for p in text.split()]
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="needs Linux /proc to find cf-sitl")
+def test_cf_sitl_ends_when_hil_sitl_is_killed(sitl_binary: Path) -> None:
+    proc = subprocess.Popen([sys.executable, "-m", "hil.cli", "sitl", "--port", "0", "--sitl-binary",
+                             str(sitl_binary)], cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                            text=True)
+    try:
+        assert proc.stdout is not None
+        assert proc.stdout.readline().startswith("hil sitl ready")
+        (child,) = _children(proc.pid)
+        assert Path(f"/proc/{child}/exe").resolve() == sitl_binary.resolve()
+        proc.kill()
+        proc.wait()
+        deadline = time.monotonic() + 10.0
+        while _running(child) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not _running(child), "cf-sitl outlived the killed hil sitl"
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
