@@ -104,6 +104,11 @@ class _Base:
         self._cursor = self.link.mark()
         return ack
 
+    @property
+    def cursor(self) -> int:
+        """Index of the first link event the scheduler has not taken yet (the ones before it are its)."""
+        return self._cursor
+
     def dut_us(self, t_s: float) -> int:
         return self.t0_us + round(t_s * 1e6)
 

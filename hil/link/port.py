@@ -68,7 +68,11 @@ class PacketLink(ABC):
         self._reassembler = lf.Reassembler(lf.UP)
         self._cond = threading.Condition()
         self.events: list[lf.Message | lf.RxError] = []
-        """Everything received (messages and local reassembly errors), in arrival order."""
+        """Everything received (messages and local reassembly errors), in arrival order, from index
+        :attr:`discarded` on."""
+        self.discarded = 0
+        """Events dropped from the front of :attr:`events` by :meth:`discard` (indices stay those of
+        arrival: event i is ``events[i - discarded]``)."""
         self.now_us: int | None = None
         """DUT time of the latest HELLO_ACK or ACK received through :meth:`hello` / :meth:`advance`."""
         self.compact_wanted = compact
@@ -111,17 +115,25 @@ class PacketLink(ABC):
     def mark(self) -> int:
         """Index of the next event to arrive (for :meth:`wait_for`)."""
         with self._cond:
-            return len(self.events)
+            return self.discarded + len(self.events)
+
+    def discard(self, before: int) -> None:
+        """Forget the events before index ``before`` (a long-running user that has read them: memory
+        stays bounded); waiting for one of them afterwards finds nothing."""
+        with self._cond:
+            drop = min(max(0, before - self.discarded), len(self.events))
+            del self.events[:drop]
+            self.discarded += drop
 
     def wait_for(self, kind: type[E], after: int = 0, timeout: float = 10.0,
                  match: Callable[[E], bool] | None = None) -> E:
         """The first event of type ``kind`` (and ``match``) at index >= ``after``."""
         deadline = time.monotonic() + timeout
         with self._cond:
-            i = after
+            i = max(after, self.discarded)
             while True:
-                while i < len(self.events):
-                    ev = self.events[i]
+                while i - self.discarded < len(self.events):
+                    ev = self.events[i - self.discarded]
                     i += 1
                     if isinstance(ev, kind) and (match is None or match(ev)):
                         return ev
@@ -132,7 +144,7 @@ class PacketLink(ABC):
 
     def since(self, after: int) -> list[lf.Message | lf.RxError]:
         with self._cond:
-            return list(self.events[after:])
+            return list(self.events[max(0, after - self.discarded):])
 
     def hello(self, caps: int = 0, lockstep: bool = False, timeout: float = 10.0) -> lf.HelloAck:
         at = self.mark()

@@ -41,6 +41,7 @@ from hil.dut.base import DutError, DutLinkLostError
 from hil.dut.sitl import build_sitl, check_binary, launch, stderr_text
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
+from hil.link.port import PacketLink
 from hil.plant import Body, Plant
 from hil.runner import SEED_MAX, WINDOW_S
 from hil.scheduler import RealtimeScheduler
@@ -180,6 +181,7 @@ class Standalone:
             raise DutError("hil sitl: not started")
         window_s, duration = self.options.window_s, self.options.duration_s
         ideal = self.scenario.dut.positioning == "ideal"
+        link = scheduler.link
         k = 0
         while not self._stop.is_set() and (duration is None or self.t_s < duration - 1e-9):
             reason = self.alive()
@@ -196,6 +198,8 @@ class Standalone:
                 pos, vel = self.plant.state(t0)
                 state = ((pos[0], pos[1], pos[2]), (vel[0], vel[1], vel[2]))
             window = scheduler.window(t_end, frames, state)
+            if isinstance(link, PacketLink):
+                link.discard(scheduler.cursor)  # what the scheduler took: memory stays bounded
             for event in window.events:
                 if isinstance(event, lf.Setpoint) and not commanded:
                     self.plant.apply(t_end, event)

@@ -127,6 +127,8 @@ def test_a_cflib_client_flies_the_body_and_a_second_is_refused(hil_sitl: Standal
     assert hil_sitl.path_m > 1.2
     assert hil_sitl.commander.refused == 0
     assert hil_sitl.proxy is not None and hil_sitl.proxy.stats.foreign_dropped >= 1
+    link = hil_sitl.proxy.link  # what the loop has taken is forgotten: memory stays bounded
+    assert link.discarded > 0 and len(link.events) < 500, (link.discarded, len(link.events))
 
 
 def test_ctrl_c_ends_hil_sitl_with_one_line(sitl_binary: Path) -> None:
