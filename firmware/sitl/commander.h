@@ -5,7 +5,9 @@
  * (port 8), decoded and acted on by cf-sitl's own **standalone body**: a kinematic stand-in for
  * a plant, used only while no bench drives cf-sitl (no bench HELLO since the session started).
  * While a bench drives it, its plant is in charge: these packets are only counted
- * (sitl.crtpIgnored), and a bench HELLO retires the body.
+ * (sitl.crtpIgnored), and a bench HELLO retires the body. `hil sitl` (a user's client flying the
+ * bench's plant) never sends them here: its CRTP proxy hands the flight ports to the bench's own
+ * commander, whose high-level commander is Bitcraze's planner (docs/crtp_cflib.md §10).
  *
  * The body is not the Crazyflie's flight dynamics: it has no attitude, thrust or motors. It moves
  * as an ideal tracker of what it is told (docs/crtp_cflib.md §8, §9 for the packets):

@@ -11,6 +11,9 @@
  * connected, waits for its turn instead of hanging. Null packets (cflib's scan probe) are answered
  * to anyone by the server and are no part of a session.
  *
+ * Under `hil sitl` the bench owns the session for the whole run and multiplexes the user's client
+ * on it through its CRTP proxy, which keeps these same rules for the user (docs/crtp_cflib.md §10).
+ *
  * A session ends when its owner has been silent for the server's timeout (a connected cflib sends
  * an echo ping every 0.1 s; closing its link sends nothing more). Times are the server's wall
  * clock in microseconds, never DUT time, so lockstep (where DUT time stands still) expires too.

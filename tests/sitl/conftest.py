@@ -81,6 +81,23 @@ def running_sitl(binary: Path, *args: str) -> Iterator[Sitl]:
 
 
 @pytest.fixture
+def hil_sitl(sitl_binary: Path) -> Iterator[Any]:
+    """``hil sitl`` (:class:`hil.standalone.run.Standalone`) on a free port, the default scenario's
+    world, its loop in a thread."""
+    # Imported here: hil.standalone needs Bitcraze's bindings (make cffirmware); the other tests do not.
+    from hil.standalone.run import Standalone, StandaloneOptions  # noqa: PLC0415
+
+    with Standalone(StandaloneOptions(port=0, sitl_binary=sitl_binary)) as standalone:
+        loop = threading.Thread(target=standalone.run, name="hil sitl", daemon=True)
+        loop.start()
+        try:
+            yield standalone
+        finally:
+            standalone.stop()
+            loop.join(timeout=10.0)
+
+
+@pytest.fixture
 def sitl(sitl_binary: Path) -> Iterator[Sitl]:
     with running_sitl(sitl_binary) as s:
         yield s

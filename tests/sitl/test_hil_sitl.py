@@ -12,9 +12,7 @@ import socket
 import struct
 import subprocess
 import sys
-import threading
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -23,7 +21,7 @@ from emulator.neighbours import SwarmParams
 from hil.link import frames as lf
 from hil.plant import Plant
 from hil.standalone.commander import PORT_HL, PORT_SETPOINT_GENERIC, Commander
-from hil.standalone.run import Standalone, StandaloneOptions
+from hil.standalone.run import Standalone
 
 from .conftest import REPO, connected
 
@@ -84,18 +82,6 @@ def test_low_level_setpoints_take_over_and_the_floor_holds() -> None:
     t = fly(commander, plant, t, 4.0)
     assert plant.position(t)[2] == pytest.approx(0.0, abs=0.03)  # the plant's lag: no ground contact
     assert commander.refused == 0
-
-
-@pytest.fixture
-def hil_sitl(sitl_binary: Path) -> Iterator[Standalone]:
-    with Standalone(StandaloneOptions(port=0, sitl_binary=sitl_binary)) as standalone:
-        loop = threading.Thread(target=standalone.run, daemon=True)
-        loop.start()
-        try:
-            yield standalone
-        finally:
-            standalone.stop()
-            loop.join(timeout=10.0)
 
 
 def test_a_cflib_client_flies_the_body_and_a_second_is_refused(hil_sitl: Standalone,

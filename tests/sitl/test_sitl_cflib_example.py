@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
-"""One of the examples that ship in the cflib 0.1.34 wheel, run unmodified against cf-sitl in real
-time: examples/logging/basiclog_sync.py (SyncCrazyflie + SyncLogger, a 10 ms block of
+"""One of the examples that ship in the cflib 0.1.34 wheel, run unmodified against ``hil sitl``
+(cf-sitl in real time behind the bench's CRTP proxy, docs/crtp_cflib.md §10):
+examples/logging/basiclog_sync.py (SyncCrazyflie + SyncLogger, a 10 ms block of
 stabilizer.roll/pitch/yaw for 10 s, URI from $CFLIB_URI). Its output is checked against the log
 timestamps, never against wall-clock time."""
 
@@ -17,16 +18,16 @@ from pathlib import Path
 import cflib
 import pytest
 
-from .conftest import Sitl
+from hil.standalone.run import Standalone
 
 EXAMPLE = Path(cflib.__file__).resolve().parent.parent / "examples" / "logging" / "basiclog_sync.py"
 LINE = re.compile(r"^\[(\d+)\]\[[^\]]+\]: (\{.*\})$")  # [timestamp][log config]: {values}
 
 
-def test_basiclog_sync_example(sitl: Sitl, tmp_path: Path) -> None:
+def test_basiclog_sync_example(hil_sitl: Standalone, tmp_path: Path) -> None:
     if not EXAMPLE.is_file():
         pytest.fail(f"the cflib wheel's example {EXAMPLE} is missing")
-    env = {**os.environ, "CFLIB_URI": sitl.uri}
+    env = {**os.environ, "CFLIB_URI": hil_sitl.uri}
     done = subprocess.run([sys.executable, str(EXAMPLE)], cwd=tmp_path, env=env, capture_output=True,
                           text=True, timeout=120, check=False)
     assert done.returncode == 0, done.stderr

@@ -10,8 +10,9 @@ The motion examples must move the DUT's body, as the bench sees it: its path len
 bench's commander (Bitcraze's planner for the high-level ones).
 
 Cost: the short examples run in ``make test`` (about 30 s in all). The motion examples sleep
-through their flight plans (20-60 s each, about 2 min together) and run only with
-``CFLIB_EXAMPLES_LONG=1`` in the environment (a long target's switch, like ``SOAK_SECONDS``).
+through their flight plans and run only with ``CFLIB_EXAMPLES_LONG=1`` in the environment (a long
+target's switch, like ``SOAK_SECONDS``): about 6 min together, 5 of them the two examples that do
+not pass yet waiting for their timeouts (``fails``: strict xfails, docs/crtp_cflib.md §11).
 ``logging/basiclog_sync.py`` is run and checked sample by sample in test_sitl_cflib_example.py.
 """
 
@@ -20,15 +21,13 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import threading
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
 import cflib
 import pytest
 
-from hil.standalone.run import Standalone, StandaloneOptions
+from hil.standalone.run import Standalone
 
 EXAMPLES = Path(cflib.__file__).resolve().parent.parent / "examples"
 LONG = os.environ.get("CFLIB_EXAMPLES_LONG") == "1"
@@ -42,8 +41,12 @@ class Example:
     flies_m: float = 0.0  # the least path length the body must have flown (motion examples)
     rises_m: float = 0.0  # the least height the body must have reached (motion examples)
     long: bool = False
+    fails: str = ""       # why it does not pass yet (a strict xfail: it must fail for that reason)
 
 
+ESTIMATOR = ("cflib's reset_estimator waits for kalman.varPX/PY/PZ to vary by less than 0.001 over 10 "
+             "samples 0.5 s apart; fed by the world's anchors, cf-sitl's EKF varies by 0.0007-0.0095 "
+             "(varPZ 0.0017-0.0095): it waits for ever (docs/crtp_cflib.md §11)")
 RUN = [
     Example("logging/basiclog.py", 60, "pm.vbat: 3.699"),  # 3.7 V fetched as FP16 (3.69922)
     Example("parameters/basicparam.py", 60, "Read back: pid_attitude.pitch_kd=0.1234"),
@@ -56,10 +59,10 @@ RUN = [
             long=True),
     # takeoff to 1 m, the figure 8 (relative), landing: over 5 m
     Example("autonomy/autonomous_sequence_high_level.py", 120, "The sequence is 7.3 seconds long",
-            flies_m=5.0, rises_m=0.9, long=True),
+            flies_m=5.0, rises_m=0.9, long=True, fails=ESTIMATOR),
     # take-off to 0.4 m, then a 1 m square at 1.2 m: over 6 m
     Example("autonomy/autonomous_sequence.py", 180, "Setting position (0.0, 0.0, 0.0, 0)", flies_m=6.0,
-            rises_m=1.1, long=True),
+            rises_m=1.1, long=True, fails=ESTIMATOR),
 ]
 
 SKIP = {
@@ -82,20 +85,14 @@ def test_every_example_is_run_or_skipped_with_a_reason() -> None:
     assert not {e.path for e in RUN} & set(SKIP)
 
 
-@pytest.fixture
-def hil_sitl(sitl_binary: Path) -> Iterator[Standalone]:
-    """``hil sitl`` on a free port (the default scenario's world), its loop in a thread."""
-    with Standalone(StandaloneOptions(port=0, sitl_binary=sitl_binary)) as standalone:
-        loop = threading.Thread(target=standalone.run, name="hil sitl", daemon=True)
-        loop.start()
-        try:
-            yield standalone
-        finally:
-            standalone.stop()
-            loop.join(timeout=10.0)
+def _param(e: Example) -> object:
+    """``e`` as a test case: a strict xfail (it must time out) when it ``fails``."""
+    timeout = subprocess.TimeoutExpired
+    marks = [pytest.mark.xfail(strict=True, reason=e.fails, raises=timeout)] if e.fails else []
+    return pytest.param(e, id=e.path, marks=marks)
 
 
-@pytest.mark.parametrize("example", RUN, ids=[e.path for e in RUN])
+@pytest.mark.parametrize("example", [_param(e) for e in RUN])
 def test_example_runs_unmodified(example: Example, hil_sitl: Standalone, tmp_path: Path) -> None:
     if example.long and not LONG:
         pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
