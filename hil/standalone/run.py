@@ -83,6 +83,10 @@ class Standalone:
 
     def __init__(self, options: StandaloneOptions) -> None:
         self.options = options
+        if options.duration_s is not None and not options.duration_s > 0.0:
+            raise DutError(f"--duration {options.duration_s:g}: must be > 0 s")
+        if not 0 <= options.port <= 0xFFFF:
+            raise DutError(f"--port {options.port}: must be in 0..65535 (0: any free port)")
         scenario = load_scenario(options.scenario, options.variant)
         self.seed = scenario.seed if options.seed is None else options.seed
         if not 0 <= self.seed <= SEED_MAX:
@@ -125,7 +129,11 @@ class Standalone:
         self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 (lives as long as the process)
         self._process, sitl_uri = launch(binary, self.scenario.dut.radio_id, self.seed, self._stderr,
                                          lockstep=False)
-        self.proxy = CrtpProxy(int(sitl_uri.rsplit(":", 1)[1]), self.commander, opts.port, opts.host)
+        try:
+            self.proxy = CrtpProxy(int(sitl_uri.rsplit(":", 1)[1]), self.commander, opts.port, opts.host)
+        except OSError as error:
+            raise DutError(f"cannot listen on {opts.host}:{opts.port}: {error.strerror} (--port 0 takes a "
+                           "free port)") from error
         self.proxy.start()
         self.scheduler = RealtimeScheduler(self.proxy.link, self.alive)
         ack = self.scheduler.start()
@@ -218,8 +226,9 @@ def main(options: StandaloneOptions) -> int:
     """``hil sitl``: start, print the ready line, run until Ctrl-C (one line, exit 130), the
     duration (exit 0) or a dead cf-sitl (one line, exit 1)."""
     started = time.monotonic()
-    standalone = Standalone(options)
+    standalone: Standalone | None = None
     try:
+        standalone = Standalone(options)
         with standalone:
             sc = standalone.scenario
             label = sc.name + (f"/{sc.variant}" if sc.variant else "")
@@ -227,8 +236,8 @@ def main(options: StandaloneOptions) -> int:
                   f"DUT {sc.dut.name}, seed {standalone.seed}); Ctrl-C to stop", flush=True)
             standalone.run()
     except KeyboardInterrupt:
-        print(f"hil sitl: stopped (Ctrl-C) after {time.monotonic() - started:.1f} s; the body flew "
-              f"{standalone.path_m:.2f} m", file=sys.stderr)
+        flown = "" if standalone is None else f"; the body flew {standalone.path_m:.2f} m"
+        print(f"hil sitl: stopped (Ctrl-C) after {time.monotonic() - started:.1f} s{flown}", file=sys.stderr)
         return 130
     except DutLinkLostError as lost:
         print(f"hil sitl: {lost}", file=sys.stderr)
