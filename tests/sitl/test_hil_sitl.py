@@ -2,19 +2,23 @@
 """``hil sitl`` (hil/standalone, docs/crtp_cflib.md §10): the bench's commander on Bitcraze's
 planner, the CRTP proxy's sessions, a cflib client flying the body, and the command's Ctrl-C.
 
-Cost: about 15 s (two short real-time runs and one CLI start)."""
+Cost: about 15 s (two short real-time runs and two CLI starts); the figure 8 of the cflib example
+(about 20 s) runs with CFLIB_EXAMPLES_LONG=1 only (make soak)."""
 
 from __future__ import annotations
 
 import os
+import runpy
 import signal
 import socket
 import struct
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from emulator.neighbours import SwarmParams
@@ -24,6 +28,7 @@ from hil.standalone.commander import PORT_HL, PORT_SETPOINT_GENERIC, Commander
 from hil.standalone.run import Standalone
 
 from .conftest import REPO, connected
+from .test_sitl_cflib_examples import EXAMPLES, LONG
 
 DT_S = 0.01
 
@@ -168,3 +173,42 @@ def test_cf_sitl_ends_when_hil_sitl_is_killed(sitl_binary: Path) -> None:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+@pytest.mark.skipif(not LONG, reason="flies a 7.3 s figure 8: runs with CFLIB_EXAMPLES_LONG=1 (make soak)")
+def test_the_high_level_examples_flight_flies_bitcrazes_figure_8(hil_sitl: Standalone,
+                                                                 tmp_path: Path) -> None:
+    """autonomous_sequence_high_level.py's own upload_trajectory and run_sequence (everything but
+    its reset_estimator, which cf-sitl's EKF does not satisfy yet: docs/crtp_cflib.md §11): the
+    body flies the figure 8 where Bitcraze's planner puts it."""
+    script = EXAMPLES / "autonomy" / "autonomous_sequence_high_level.py"
+    example = runpy.run_path(str(script), run_name="example")  # its functions, not its __main__
+    figure8 = example["figure8"]
+    start = hil_sitl.position()
+    track: list[tuple[float, float, float]] = []
+    done = threading.Event()
+
+    def sample() -> None:
+        while not done.wait(0.02):
+            track.append(hil_sitl.position())
+
+    sampler = threading.Thread(target=sample, daemon=True)
+    with connected(hil_sitl.uri, tmp_path / "cache") as scf:
+        duration = example["upload_trajectory"](scf.cf, 1, figure8)
+        sampler.start()
+        try:
+            example["run_sequence"](scf.cf, 1, duration)
+        finally:
+            done.set()
+            sampler.join()
+    # the pieces' own extent, shifted to where the take-off put the body (relative trajectory)
+    xs, ys = zip(*((np.polyval(row[8:0:-1], t), np.polyval(row[16:8:-1], t))
+                   for row in figure8 for t in np.linspace(0.0, row[0], 50)), strict=True)
+    high = [p for p in track if p[2] > 0.95]
+    assert min(p[0] for p in high) == pytest.approx(start[0] + min(xs), abs=0.05)
+    assert max(p[0] for p in high) == pytest.approx(start[0] + max(xs), abs=0.05)
+    assert min(p[1] for p in high) == pytest.approx(start[1] + min(ys), abs=0.05)
+    assert max(p[1] for p in high) == pytest.approx(start[1] + max(ys), abs=0.05)
+    assert hil_sitl.path_m > 7.5  # 6.1 m of figure 8, 1 m up, 1 m down
+    assert hil_sitl.position()[2] < 0.05
+    assert hil_sitl.commander.refused == 0
