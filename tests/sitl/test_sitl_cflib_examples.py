@@ -9,10 +9,14 @@ The motion examples must move the DUT's body, as the bench sees it: its path len
 (``Standalone.path_m``) and the height it reached, with every flight packet understood by the
 bench's commander (Bitcraze's planner for the high-level ones).
 
+The motion examples also run against cf-sitl alone, where they move its own standalone body
+(:func:`test_motion_example_moves_cf_sitls_own_body`).
+
 Cost: the short examples run in ``make test`` (about 30 s in all). The motion examples sleep
 through their flight plans and run only with ``CFLIB_EXAMPLES_LONG=1`` in the environment (a long
-target's switch, like ``SOAK_SECONDS``): about 6 min together, 5 of them the two examples that do
-not pass yet waiting for their timeouts (``fails``: strict xfails, docs/crtp_cflib.md §11).
+target's switch, like ``SOAK_SECONDS``): about 8 min together, 5 of them the two examples that do
+not pass against hil sitl yet waiting for their timeouts (``fails``: strict xfails,
+docs/crtp_cflib.md §11).
 ``logging/basiclog_sync.py`` is run and checked sample by sample in test_sitl_cflib_example.py.
 """
 
@@ -28,6 +32,8 @@ import cflib
 import pytest
 
 from hil.standalone.run import Standalone
+
+from .conftest import LogCollector, Sitl, connected
 
 EXAMPLES = Path(cflib.__file__).resolve().parent.parent / "examples"
 LONG = os.environ.get("CFLIB_EXAMPLES_LONG") == "1"
@@ -92,21 +98,51 @@ def _param(e: Example) -> object:
     return pytest.param(e, id=e.path, marks=marks)
 
 
-@pytest.mark.parametrize("example", [_param(e) for e in RUN])
-def test_example_runs_unmodified(example: Example, hil_sitl: Standalone, tmp_path: Path) -> None:
-    if example.long and not LONG:
-        pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
-    script = EXAMPLES / example.path
-    env = {**os.environ, "CFLIB_URI": hil_sitl.uri}
-    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True,
-                          text=True, timeout=example.timeout_s, check=False)
+def run_example(example: Example, uri: str, cwd: Path) -> None:
+    """Runs ``example`` unmodified against ``uri``: exit 0, its line printed, no traceback."""
+    env = {**os.environ, "CFLIB_URI": uri}
+    done = subprocess.run([sys.executable, str(EXAMPLES / example.path)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=example.timeout_s, check=False)
     output = done.stdout + done.stderr
     assert done.returncode == 0, output[-3000:]
     assert example.says in done.stdout, output[-3000:]
     assert "Traceback" not in output, output[-3000:]
+
+
+@pytest.mark.parametrize("example", [_param(e) for e in RUN])
+def test_example_runs_unmodified(example: Example, hil_sitl: Standalone, tmp_path: Path) -> None:
+    if example.long and not LONG:
+        pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
+    run_example(example, hil_sitl.uri, tmp_path)
     if example.flies_m > 0:
         commander = hil_sitl.commander
         assert commander.commands > 0 and commander.refused == 0, (commander.commands, commander.refused)
         assert hil_sitl.path_m >= example.flies_m, hil_sitl.path_m
         assert hil_sitl.top_m >= example.rises_m, hil_sitl.top_m
         assert hil_sitl.position()[2] < 0.1, hil_sitl.position()  # it landed
+
+
+def body_flown(uri: str, cache: Path) -> dict[str, float]:
+    """cf-sitl's standalone body's path length and command counts, read by a client of its own."""
+    with connected(uri, cache) as scf:
+        names = ["sitl.bodyDist", "sitl.bodyCmds", "sitl.bodyRefused", "sitl.memWrites"]
+        log = LogCollector(scf.cf, "body", 10, names)
+        log.start()
+        _, data = log.wait_samples(1)[-1]
+        log.stop()
+    return {name: float(value) for name, value in data.items()}
+
+
+@pytest.mark.parametrize("example", [e for e in RUN if e.flies_m > 0], ids=lambda e: e.path)
+def test_motion_example_moves_cf_sitls_own_body(example: Example, sitl: Sitl, tmp_path: Path) -> None:
+    """cf-sitl alone (no bench): the motion examples move its standalone body (firmware/sitl/commander.h);
+    after the example has gone, a second client reads ``sitl.bodyDist`` (the path length the body
+    flew; it keeps its state when its client leaves) and ``sitl.bodyCmds``. (Its EKF, fed nothing,
+    keeps its variances still: reset_estimator passes here.)"""
+    if not LONG:
+        pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
+    run_example(example, sitl.uri, tmp_path)
+    body = body_flown(sitl.uri, tmp_path / "probe-cache")
+    assert body["sitl.bodyCmds"] > 0, body
+    assert body["sitl.bodyRefused"] == 0, body
+    assert body["sitl.bodyDist"] >= example.flies_m, body
