@@ -99,6 +99,7 @@ class Standalone:
         self.commander = Commander(sw.leader_kp, sw.tau_s)
         self.world = World(self.scenario, seed=self.seed, dut_position=self.plant.position)
         self.t_s = 0.0
+        self._at: Vec3 = start  # the body at t_s, for other threads (the plant is the loop's alone)
         self.path_m = 0.0
         """Path length the body flew (m)."""
         self.top_m = start[2]
@@ -179,8 +180,8 @@ class Standalone:
 
     # -- the loop ------------------------------------------------------------------------------------
     def position(self) -> Vec3:
-        """The body's true position at the latest window."""
-        return self.plant.position(self.t_s)
+        """The body's true position at the end of the latest window (from any thread)."""
+        return self._at
 
     def run(self) -> None:
         """The real-time loop (see the module); DutLinkLostError if cf-sitl dies."""
@@ -218,6 +219,7 @@ class Standalone:
             self.plant.commit(t_end)
             self.t_s = t_end
             after = self.plant.position(t_end)
+            self._at = after
             self.path_m += math.dist(before, after)
             self.top_m = max(self.top_m, after[2])
 
@@ -242,7 +244,9 @@ def main(options: StandaloneOptions) -> int:
     except DutLinkLostError as lost:
         print(f"hil sitl: {lost}", file=sys.stderr)
         return 1
-    print(f"hil sitl: {standalone.t_s:g} s run; the body flew {standalone.path_m:.2f} m", file=sys.stderr)
+    problems = f"; {standalone.problems} link problems (e.g. late sends)" if standalone.problems else ""
+    print(f"hil sitl: {standalone.t_s:g} s run; the body flew {standalone.path_m:.2f} m{problems}",
+          file=sys.stderr)
     return 0
 
 
