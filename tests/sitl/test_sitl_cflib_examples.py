@@ -1,15 +1,22 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """Every example in the cflib 0.1.34 wheel's ``examples/`` directory that needs no hardware deck,
-run unmodified against a fresh real-time cf-sitl, the URI given the way each example takes it
-(``uri_helper.uri_from_env``: ``$CFLIB_URI``), each with a bounded timeout and exit status 0.
+run unmodified against a fresh ``hil sitl`` (cf-sitl in real time behind the bench's CRTP proxy,
+with the emulated world and plant: :mod:`hil.standalone`, docs/crtp_cflib.md §10), the URI given
+the way each example takes it (``uri_helper.uri_from_env``: ``$CFLIB_URI``), each with a bounded
+timeout and exit status 0.
 
-The motion examples must move cf-sitl's standalone body (firmware/sitl/commander.h): after the
-example has gone, a second client reads ``sitl.bodyDist`` (the path length the body flew; it
-keeps its state when its client leaves) and ``sitl.bodyCmds``.
+The motion examples must move the DUT's body, as the bench sees it: its path length
+(``Standalone.path_m``) and the height it reached, with every flight packet understood by the
+bench's commander (Bitcraze's planner for the high-level ones).
 
-Cost: the short examples run in ``make test`` (about 20 s in all). The motion examples sleep
-through their flight plans (20-60 s each, about 2 min together) and run only with
-``CFLIB_EXAMPLES_LONG=1`` in the environment (a long target's switch, like ``SOAK_SECONDS``).
+The motion examples also run against cf-sitl alone, where they move its own standalone body
+(:func:`test_motion_example_moves_cf_sitls_own_body`).
+
+Cost: the short examples run in ``make test`` (about 30 s in all). The motion examples sleep
+through their flight plans and run only with ``CFLIB_EXAMPLES_LONG=1`` in the environment (a long
+target's switch, like ``SOAK_SECONDS``): about 8 min together, 5 of them the two examples that do
+not pass against hil sitl yet waiting for their timeouts (``fails``: strict xfails,
+docs/crtp_cflib.md §11).
 ``logging/basiclog_sync.py`` is run and checked sample by sample in test_sitl_cflib_example.py.
 """
 
@@ -24,6 +31,8 @@ from pathlib import Path
 import cflib
 import pytest
 
+from hil.standalone.run import Standalone
+
 from .conftest import LogCollector, Sitl, connected
 
 EXAMPLES = Path(cflib.__file__).resolve().parent.parent / "examples"
@@ -36,9 +45,14 @@ class Example:
     timeout_s: float
     says: str            # a line part the example prints when it did its job
     flies_m: float = 0.0  # the least path length the body must have flown (motion examples)
+    rises_m: float = 0.0  # the least height the body must have reached (motion examples)
     long: bool = False
+    fails: str = ""       # why it does not pass yet (a strict xfail: it must fail for that reason)
 
 
+ESTIMATOR = ("cflib's reset_estimator waits for kalman.varPX/PY/PZ to vary by less than 0.001 over 10 "
+             "samples 0.5 s apart; fed by the world's anchors, cf-sitl's EKF varies by 0.0007-0.0095 "
+             "(varPZ 0.0017-0.0095): it waits for ever (docs/crtp_cflib.md §11)")
 RUN = [
     Example("logging/basiclog.py", 60, "pm.vbat: 3.699"),  # 3.7 V fetched as FP16 (3.69922)
     Example("parameters/basicparam.py", 60, "Read back: pid_attitude.pitch_kd=0.1234"),
@@ -47,13 +61,14 @@ RUN = [
     Example("step-by-step/sbs_connect_log_param.py", 60, "stabilizer.estimator set at number: 1"),
     # forward/back 0.8 m each, up/down 0.5 m each, right/left 0.5 m each, half a circle of r 0.5 m,
     # 1.1 m of move_distance, 0.5 m of start_left, the take-off and landing: well over 5 m
-    Example("autonomy/motion_commander_demo.py", 120, "Doing other work", flies_m=5.0, long=True),
+    Example("autonomy/motion_commander_demo.py", 120, "Doing other work", flies_m=5.0, rises_m=0.25,
+            long=True),
     # takeoff to 1 m, the figure 8 (relative), landing: over 5 m
     Example("autonomy/autonomous_sequence_high_level.py", 120, "The sequence is 7.3 seconds long",
-            flies_m=5.0, long=True),
+            flies_m=5.0, rises_m=0.9, long=True, fails=ESTIMATOR),
     # take-off to 0.4 m, then a 1 m square at 1.2 m: over 6 m
     Example("autonomy/autonomous_sequence.py", 180, "Setting position (0.0, 0.0, 0.0, 0)", flies_m=6.0,
-            long=True),
+            rises_m=1.1, long=True, fails=ESTIMATOR),
 ]
 
 SKIP = {
@@ -76,8 +91,39 @@ def test_every_example_is_run_or_skipped_with_a_reason() -> None:
     assert not {e.path for e in RUN} & set(SKIP)
 
 
+def _param(e: Example) -> object:
+    """``e`` as a test case: a strict xfail (it must time out) when it ``fails``."""
+    timeout = subprocess.TimeoutExpired
+    marks = [pytest.mark.xfail(strict=True, reason=e.fails, raises=timeout)] if e.fails else []
+    return pytest.param(e, id=e.path, marks=marks)
+
+
+def run_example(example: Example, uri: str, cwd: Path) -> None:
+    """Runs ``example`` unmodified against ``uri``: exit 0, its line printed, no traceback."""
+    env = {**os.environ, "CFLIB_URI": uri}
+    done = subprocess.run([sys.executable, str(EXAMPLES / example.path)], cwd=cwd, env=env,
+                          capture_output=True, text=True, timeout=example.timeout_s, check=False)
+    output = done.stdout + done.stderr
+    assert done.returncode == 0, output[-3000:]
+    assert example.says in done.stdout, output[-3000:]
+    assert "Traceback" not in output, output[-3000:]
+
+
+@pytest.mark.parametrize("example", [_param(e) for e in RUN])
+def test_example_runs_unmodified(example: Example, hil_sitl: Standalone, tmp_path: Path) -> None:
+    if example.long and not LONG:
+        pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
+    run_example(example, hil_sitl.uri, tmp_path)
+    if example.flies_m > 0:
+        commander = hil_sitl.commander
+        assert commander.commands > 0 and commander.refused == 0, (commander.commands, commander.refused)
+        assert hil_sitl.path_m >= example.flies_m, hil_sitl.path_m
+        assert hil_sitl.top_m >= example.rises_m, hil_sitl.top_m
+        assert hil_sitl.position()[2] < 0.1, hil_sitl.position()  # it landed
+
+
 def body_flown(uri: str, cache: Path) -> dict[str, float]:
-    """The standalone body's path length and command counts, read by a client of its own."""
+    """cf-sitl's standalone body's path length and command counts, read by a client of its own."""
     with connected(uri, cache) as scf:
         names = ["sitl.bodyDist", "sitl.bodyCmds", "sitl.bodyRefused", "sitl.memWrites"]
         log = LogCollector(scf.cf, "body", 10, names)
@@ -87,20 +133,16 @@ def body_flown(uri: str, cache: Path) -> dict[str, float]:
     return {name: float(value) for name, value in data.items()}
 
 
-@pytest.mark.parametrize("example", RUN, ids=[e.path for e in RUN])
-def test_example_runs_unmodified(example: Example, sitl: Sitl, tmp_path: Path) -> None:
-    if example.long and not LONG:
+@pytest.mark.parametrize("example", [e for e in RUN if e.flies_m > 0], ids=lambda e: e.path)
+def test_motion_example_moves_cf_sitls_own_body(example: Example, sitl: Sitl, tmp_path: Path) -> None:
+    """cf-sitl alone (no bench): the motion examples move its standalone body (firmware/sitl/commander.h);
+    after the example has gone, a second client reads ``sitl.bodyDist`` (the path length the body
+    flew; it keeps its state when its client leaves) and ``sitl.bodyCmds``. (Its EKF, fed nothing,
+    keeps its variances still: reset_estimator passes here.)"""
+    if not LONG:
         pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
-    script = EXAMPLES / example.path
-    env = {**os.environ, "CFLIB_URI": sitl.uri}
-    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=env, capture_output=True,
-                          text=True, timeout=example.timeout_s, check=False)
-    output = done.stdout + done.stderr
-    assert done.returncode == 0, output[-3000:]
-    assert example.says in done.stdout, output[-3000:]
-    assert "Traceback" not in output, output[-3000:]
-    if example.flies_m > 0:
-        body = body_flown(sitl.uri, tmp_path / "probe-cache")
-        assert body["sitl.bodyCmds"] > 0, body
-        assert body["sitl.bodyRefused"] == 0, body
-        assert body["sitl.bodyDist"] >= example.flies_m, body
+    run_example(example, sitl.uri, tmp_path)
+    body = body_flown(sitl.uri, tmp_path / "probe-cache")
+    assert body["sitl.bodyCmds"] > 0, body
+    assert body["sitl.bodyRefused"] == 0, body
+    assert body["sitl.bodyDist"] >= example.flies_m, body
