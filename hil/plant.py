@@ -93,6 +93,25 @@ class Body(Protocol):
     def body(self, t_s: float) -> BodyState: ...
 
 
+class BodySampler:
+    """The body states a DUT that takes PLANT_STATE is sent: one every ``1 / rate_hz`` s of bench
+    time from 0, each as the body predicts it when its window is sent."""
+
+    def __init__(self, rate_hz: float) -> None:
+        if not rate_hz > 0.0:
+            raise ValueError(f"rate_hz: must be positive, got {rate_hz}")
+        self._period = 1.0 / rate_hz
+        self._sent = 0
+
+    def due(self, body: Body, t_end_s: float) -> list[BodyState]:
+        """The states at the sample times in [the previous call's end, ``t_end_s``)."""
+        out: list[BodyState] = []
+        while self._sent * self._period < t_end_s - 1e-9:
+            out.append(body.body(self._sent * self._period))
+            self._sent += 1
+        return out
+
+
 @dataclass(frozen=True)
 class _Step:
     """State at the start of step k and the command held over it."""
@@ -242,4 +261,5 @@ class Plant:
                 (command[0] + decay * ox, command[1] + decay * oy, command[2] + decay * oz))
 
 
-__all__ = ["HISTORY_S", "LEVEL", "Body", "BodyState", "Plant", "Quaternion", "lag_coefficients"]
+__all__ = ["HISTORY_S", "LEVEL", "Body", "BodySampler", "BodyState", "Plant", "Quaternion",
+           "lag_coefficients"]

@@ -64,7 +64,7 @@ from hil.dut.registry import live_kind
 from hil.link import capacity
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
-from hil.plant import Body, BodyState, Plant
+from hil.plant import Body, BodySampler, BodyState, Plant
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import check_free, part_path
 from hil.recording.schema import RUN_COMPLETED
@@ -281,7 +281,7 @@ class _Loop:
         """(t_s, text) of the scenario's events and faults (emulator.faults), for /events."""
         self._next_truth = 0.0
         self._next_health = HEALTH_PERIOD_S
-        self._bodies_sent = 0
+        self._bodies = BodySampler(sc.dut.body_rate_hz)
 
     # -- set-up ------------------------------------------------------------------------------------
     def configure(self, blob: bytes) -> None:
@@ -331,16 +331,9 @@ class _Loop:
         self.record_health(force=True)
 
     def bodies(self, t_end_s: float) -> list[BodyState]:
-        """The DUT's body states at multiples of 1 / ``dut.body_rate_hz`` in [window start,
-        ``t_end_s``), predicted by the plant (none unless the DUT takes PLANT_STATE)."""
-        if not self.scheduler.plant_state:
-            return []
-        period = 1.0 / self.scenario.dut.body_rate_hz
-        out: list[BodyState] = []
-        while self._bodies_sent * period < t_end_s - 1e-9:
-            out.append(self.plant.body(self._bodies_sent * period))
-            self._bodies_sent += 1
-        return out
+        """The DUT's body states for the window ending at ``t_end_s``, predicted by the plant (none
+        unless the DUT takes PLANT_STATE)."""
+        return self._bodies.due(self.plant, t_end_s) if self.scheduler.plant_state else []
 
     def before_window(self, t_s: float) -> None:
         """Scenario events and the bench's own param changes due at the window start."""

@@ -42,7 +42,7 @@ from hil.dut.sitl import build_sitl, check_binary, launch, stderr_text
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
 from hil.link.port import PacketLink
-from hil.plant import Body, Plant
+from hil.plant import Body, BodySampler, Plant
 from hil.runner import SEED_MAX, WINDOW_S
 from hil.scheduler import RealtimeScheduler
 from hil.standalone.commander import Commander
@@ -96,6 +96,8 @@ class Standalone:
         self.table = encode_table(self.scenario.formation)
         sw = self.scenario.swarm
         self.plant: Body = Plant(start, sw, self.scenario.formation.altitude, 3, 0.0)
+        self._bodies = BodySampler(self.scenario.dut.body_rate_hz)
+        """The body states cf-sitl's IMU is synthesised from (PLANT_STATE)."""
         self.commander = Commander(sw.leader_kp, sw.tau_s)
         self.world = World(self.scenario, seed=self.seed, dut_position=self.plant.position)
         self.t_s = 0.0
@@ -206,7 +208,8 @@ class Standalone:
             if ideal:
                 pos, vel = self.plant.state(t0)
                 state = ((pos[0], pos[1], pos[2]), (vel[0], vel[1], vel[2]))
-            window = scheduler.window(t_end, frames, state)
+            bodies = self._bodies.due(self.plant, t_end) if scheduler.plant_state else []
+            window = scheduler.window(t_end, frames, state, bodies)
             if isinstance(link, PacketLink):
                 link.discard(scheduler.cursor)  # what the scheduler took: memory stays bounded
             for event in window.events:
