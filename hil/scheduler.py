@@ -138,9 +138,9 @@ class _Base:
         self._crc = zlib.crc32(frame, self._crc)
         return self.link.uwb_rx_packets(frame, rx_ticks, dt_us)
 
-    def _plant(self, body: BodyState, base_us: int) -> lf.PlantState:
-        return lf.PlantState(max(0, self.dut_us(body.t_s) - base_us), body.pos, body.vel, body.acc,
-                             body.attitude, body.omega)
+    @staticmethod
+    def _plant(body: BodyState, dt_us: int) -> lf.PlantState:
+        return lf.PlantState(dt_us, body.pos, body.vel, body.acc, body.attitude, body.omega)
 
     def _wait(self, attempt: Callable[[], R], t_s: float) -> R:
         """Retry ``attempt`` (which times out after ACK_POLL_S) until ACK_TIMEOUT_S, checking the DUT."""
@@ -215,7 +215,7 @@ class LockstepScheduler(_Base):
             self.link.send(lf.IdealPos(0, ideal[0], ideal[1]))
         if self.plant_state:
             for body in bodies:
-                self.link.send(self._plant(body, base_us))
+                self.link.send(self._plant(body, max(0, self.dut_us(body.t_s) - base_us)))
         at = self._cursor
         self.link.send(lf.Advance(end_us))
         self._wait(lambda: self.link.wait_for(lf.Ack, at, ACK_POLL_S), self._now_s)
@@ -262,7 +262,7 @@ class RealtimeScheduler(_Base):
         for r in frames:
             while pending and pending[0].t_s <= r.t_s:
                 worst = max(worst, self._until(pending[0].t_s))
-                self.link.send(self._plant(pending.pop(0), 0))
+                self.link.send(self._plant(pending.pop(0), 0))  # dt_us: ignored in real time
             worst = max(worst, self._until(r.t_s))
             self.link.send_packets(self._frame_packets(r.frame, r.rx_ticks, 0))
         for body in pending:

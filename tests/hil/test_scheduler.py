@@ -117,3 +117,24 @@ def test_body_states_go_to_a_dut_that_takes_them(sitl_dut: Dut, monkeypatch: pyt
     scheduler.plant_state = False
     scheduler.window(11 * WINDOW_S, [], bodies=bodies)
     assert not any(isinstance(m, lf.PlantState) for m in sent)
+
+
+def test_realtime_body_states_carry_no_window_offset(sitl_dut: Dut, monkeypatch: pytest.MonkeyPatch) -> None:
+    """In real time the DUT takes a body state on arrival (dt_us ignored, sent as 0): 20 s into a
+    run it must not be timed from the run start (that overflowed dt_us's 24 bits after 16.8 s)."""
+    scheduler = RealtimeScheduler(sitl_dut.link, sitl_dut.alive, jitter_limit_us=1e9)
+    scheduler.start()
+    assert scheduler.plant_state
+    scheduler._mono0 -= 20.0  # the run started 20 s ago: nothing to wait for
+    sent: list[lf.Down] = []
+    send = sitl_dut.link.send
+
+    def spy(msg: lf.Down) -> None:
+        sent.append(msg)
+        send(msg)
+
+    monkeypatch.setattr(sitl_dut.link, "send", spy)
+    body = BodyState(20.0, (0.0, 0.0, 0.5), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0),
+                     (0.0, 0.0, 0.0))
+    scheduler.window(20.0, [], bodies=[body])
+    assert [m.dt_us for m in sent if isinstance(m, lf.PlantState)] == [0]
