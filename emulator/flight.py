@@ -1,0 +1,161 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The flying plant's bodies: Crazyflie 2.1 rigid bodies flown by Bitcraze's PID controller.
+
+The model is C (firmware/plant/plant.h, built as build/fw/plant/libcfplant.so by
+``make build/fw/plant/libcfplant.so``, which every ``make test``/``hil``/``bench`` builds): 6 DoF
+bodies with the published mass, inertia, thrust, torque and drag constants, first-order motor lag,
+flown by Bitcraze's own ``controllerPid`` and quadrotor power distribution compiled from the pinned
+crazyflie-firmware, at the firmware's rates (1 kHz stabilizer tick, attitude 500 Hz, position
+100 Hz). Each body keeps its own copy of the controller's static state, so bodies never share it.
+The controller is fed the body's true state as its estimate (the real drone's acts on its Kalman
+estimate): a documented simplification.
+
+:class:`Bodies` is a batch stepped by one C call for all its bodies (the emulated neighbours);
+the DUT's body is a batch of one (:mod:`hil.flight`). ``[swarm]`` in a scenario chooses the plant
+(:data:`PLANT_KINDS`) and the :class:`Disturbance`.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Final, Literal
+
+import numpy as np
+
+from emulator.types import FloatArray
+
+PlantKind = Literal["flying", "ideal"]
+PLANT_KINDS: Final = ("flying", "ideal")
+TICK_S: Final = 0.001
+"""The controller tick (Bitcraze's RATE_MAIN_LOOP, 1 kHz)."""
+HOVER, VELOCITY, VELOCITY_ZHOLD = 0, 1, 2
+"""Setpoint modes (plant.h enum plant_mode): absolute position; world velocity; world velocity in
+x, y with an absolute altitude."""
+ROW: Final = 16
+"""Values per body in :meth:`Bodies.states`: pos (3), vel (3), acc (3), quat w x y z (4), omega (3)."""
+LIBRARY = Path(__file__).resolve().parents[1] / "build" / "fw" / "plant" / "libcfplant.so"
+
+
+@dataclass(frozen=True)
+class Disturbance:
+    """Seeded disturbances on every flying body (each draw from the body's seed).
+
+    Defaults: ``wobble_*`` are sized so that a hovering body's true position wanders about 1 cm
+    (rms per horizontal axis, measured by tests/emulator/test_flight.py on this model); the
+    propeller wash radius and height follow the Crazyswarm's downwash ellipsoid (Hönig et al. 2018,
+    "Trajectory planning for quadrotor swarms", radius 0.12 m, half height 0.3 m), the peak force
+    ratio is an assumption of the order Shi et al. 2021 (Neural-swarm2) measured between two
+    Crazyflies stacked closely (several grams of a 27 g drone)."""
+
+    wobble_force_n: float = 0.004
+    """Std of each axis of a white force noise at the 1 kHz tick, N."""
+    wobble_torque_nm: float = 1.5e-6
+    """Std of each axis of a white torque noise at the 1 kHz tick, N m."""
+    wash_radius_m: float = 0.12
+    """Horizontal radius of a drone's propeller wash."""
+    wash_height_m: float = 0.6
+    """How far below a drone its wash reaches (twice the ellipsoid's half height)."""
+    wash_force_ratio: float = 0.3
+    """Peak downward wash force, over the weight of the drone below (tapers to 0 at the edges)."""
+
+    def __post_init__(self) -> None:
+        for name in ("wobble_force_n", "wobble_torque_nm", "wash_radius_m", "wash_height_m", "wash_force_ratio"):
+            value = getattr(self, name)
+            if not math.isfinite(value) or value < 0.0:
+                raise ValueError(f"{name}: must be non-negative and finite, got {value}")
+
+
+class _Disturbance(ctypes.Structure):
+    _fields_ = [(name, ctypes.c_double) for name in
+                ("wobble_force_n", "wobble_torque_nm", "wash_radius_m", "wash_height_m", "wash_force_ratio")]
+
+
+_DOUBLES = ctypes.POINTER(ctypes.c_double)
+_lib: ctypes.CDLL | None = None
+
+
+def library() -> ctypes.CDLL:
+    """The loaded plant library (loaded once)."""
+    global _lib
+    if _lib is None:
+        if not LIBRARY.is_file():
+            raise FileNotFoundError(f"{LIBRARY}: not built (make build/fw/plant/libcfplant.so; make test, "
+                                    "make hil and make bench build it)")
+        lib = ctypes.CDLL(str(LIBRARY))
+        lib.plant_body_size.restype = ctypes.c_uint32
+        lib.plant_ctl_state_size.restype = ctypes.c_uint32
+        lib.plant_init.argtypes = [ctypes.c_void_p, _DOUBLES, ctypes.c_uint64]
+        lib.plant_step.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32,
+                                   ctypes.POINTER(_Disturbance), _DOUBLES, ctypes.c_uint32, _DOUBLES]
+        lib.plant_get.argtypes = [ctypes.c_void_p, ctypes.c_uint32, _DOUBLES]
+        lib.plant_set.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.POINTER(ctypes.c_int32), _DOUBLES]
+        if lib.plant_ctl_state_size() == 0:
+            raise RuntimeError(f"{LIBRARY}: Bitcraze's controller state does not fit PLANT_CTL_STATE_MAX")
+        _lib = lib
+    return _lib
+
+
+def _doubles(array: FloatArray) -> ctypes._Pointer[ctypes.c_double]:
+    return array.ctypes.data_as(_DOUBLES)
+
+
+class Bodies:
+    """``n`` flying bodies stepped together (every body's propeller wash acts on the others)."""
+
+    def __init__(self, starts: FloatArray, seeds: list[int], disturbance: Disturbance) -> None:
+        lib = library()
+        start = np.ascontiguousarray(starts, dtype=np.float64).reshape(-1, 3)
+        if len(seeds) != len(start) or not np.isfinite(start).all():
+            raise ValueError(f"starts/seeds: need one finite start and one seed per body, got {len(start)} "
+                             f"and {len(seeds)}")
+        self.n = len(start)
+        self._size = int(lib.plant_body_size())
+        self._buffer = ctypes.create_string_buffer(self._size * self.n)
+        for i, (at, seed) in enumerate(zip(start, seeds, strict=True)):
+            lib.plant_init(ctypes.addressof(self._buffer) + i * self._size, _doubles(np.ascontiguousarray(at)),
+                           seed & 0xFFFFFFFFFFFFFFFF)
+        self._disturbance = _Disturbance(*(getattr(disturbance, name) for name, _ in _Disturbance._fields_))
+        self._modes = (ctypes.c_int32 * self.n)()
+        self._out = np.zeros((self.n, ROW))
+        self.tick = 0
+        """Ticks stepped since the start."""
+
+    def copy(self) -> Bodies:
+        """An independent copy (controller state, noise generator and all)."""
+        other = Bodies.__new__(Bodies)
+        other.n, other._size, other._disturbance, other.tick = self.n, self._size, self._disturbance, self.tick
+        other._buffer = ctypes.create_string_buffer(self._buffer.raw, len(self._buffer))
+        other._modes = (ctypes.c_int32 * self.n)(*self._modes)
+        other._out = np.zeros((self.n, ROW))
+        return other
+
+    def command(self, modes: list[int], setpoints: FloatArray) -> None:
+        """Each body's setpoint: a mode (:data:`HOVER`, :data:`VELOCITY`, :data:`VELOCITY_ZHOLD`) and
+        three values (n x 3), held until the next call."""
+        points = np.ascontiguousarray(setpoints, dtype=np.float64)
+        for i, mode in enumerate(modes):
+            self._modes[i] = mode
+        library().plant_set(self._buffer, self.n, self._modes, _doubles(points))
+
+    def step(self, ticks: int, sources: FloatArray | None = None, trace: FloatArray | None = None) -> None:
+        """Advance every body by ``ticks`` controller ticks. ``sources`` (m x 3): other drones whose
+        wash acts on these; ``trace`` (ticks x n x ROW), if given, receives the states after each tick."""
+        if ticks <= 0:
+            return
+        src = None if sources is None or len(sources) == 0 else np.ascontiguousarray(sources, dtype=np.float64)
+        out = None if trace is None else _doubles(trace)
+        library().plant_step(self._buffer, self.n, ticks, ctypes.byref(self._disturbance),
+                             None if src is None else _doubles(src), 0 if src is None else len(src), out)
+        self.tick += ticks
+
+    def states(self) -> FloatArray:
+        """n x :data:`ROW` current states (a fresh array)."""
+        library().plant_get(self._buffer, self.n, _doubles(self._out))
+        return self._out.copy()
+
+
+__all__ = ["HOVER", "LIBRARY", "PLANT_KINDS", "ROW", "TICK_S", "VELOCITY", "VELOCITY_ZHOLD", "Bodies", "Disturbance",
+           "PlantKind", "library"]
