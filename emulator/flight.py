@@ -18,6 +18,7 @@ the DUT's body is a batch of one (:mod:`hil.flight`). ``[swarm]`` in a scenario 
 from __future__ import annotations
 
 import ctypes
+import functools
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,21 +40,30 @@ ROW: Final = 16
 LIBRARY = Path(__file__).resolve().parents[1] / "build" / "fw" / "plant" / "libcfplant.so"
 
 
+_FIELDS: Final = ("wobble_force_n", "wobble_torque_nm", "wobble_tau_s", "wash_radius_m", "wash_height_m",
+                  "wash_force_ratio")
+
+
 @dataclass(frozen=True)
 class Disturbance:
     """Seeded disturbances on every flying body (each draw from the body's seed).
 
-    Defaults: ``wobble_*`` are sized so that a hovering body's true position wanders about 1 cm
-    (rms per horizontal axis, measured by tests/emulator/test_flight.py on this model); the
-    propeller wash radius and height follow the Crazyswarm's downwash ellipsoid (Hönig et al. 2018,
-    "Trajectory planning for quadrotor swarms", radius 0.12 m, half height 0.3 m), the peak force
-    ratio is an assumption of the order Shi et al. 2021 (Neural-swarm2) measured between two
-    Crazyflies stacked closely (several grams of a 27 g drone)."""
+    The hover wobble is a force and a torque noise, each axis a Gauss-Markov process. Its defaults
+    are not a measurement of a real Crazyflie: they are sized so that a body hovering on its true
+    state wanders about 1 cm rms per horizontal axis (0.5 cm in z, tilt about 0.8 degrees rms;
+    measured on this model, 30 s of hover, by tests/emulator/test_flight.py), the order of a
+    motion-capture-flown Crazyflie's hover. The propeller wash radius follows the Crazyswarm's
+    downwash ellipsoid (Hönig et al. 2018, "Trajectory planning for quadrotor swarms", radius
+    0.12 m, half height 0.3 m; the wash height is twice that half height); its peak force ratio is
+    an assumption (Shi et al. 2021, Neural-swarm2, measure downwash forces of several grams between
+    closely stacked Crazyflies, a sizeable part of a 27 g drone's weight)."""
 
-    wobble_force_n: float = 0.004
-    """Std of each axis of a white force noise at the 1 kHz tick, N."""
-    wobble_torque_nm: float = 1.5e-6
-    """Std of each axis of a white torque noise at the 1 kHz tick, N m."""
+    wobble_force_n: float = 0.003
+    """Std of each axis of the force noise (a Gauss-Markov process), N."""
+    wobble_torque_nm: float = 5e-6
+    """Std of each axis of the torque noise (a Gauss-Markov process), N m."""
+    wobble_tau_s: float = 0.5
+    """Correlation time of both noises (0 = white, redrawn every 1 ms tick)."""
     wash_radius_m: float = 0.12
     """Horizontal radius of a drone's propeller wash."""
     wash_height_m: float = 0.6
@@ -62,40 +72,36 @@ class Disturbance:
     """Peak downward wash force, over the weight of the drone below (tapers to 0 at the edges)."""
 
     def __post_init__(self) -> None:
-        for name in ("wobble_force_n", "wobble_torque_nm", "wash_radius_m", "wash_height_m", "wash_force_ratio"):
+        for name in _FIELDS:
             value = getattr(self, name)
             if not math.isfinite(value) or value < 0.0:
                 raise ValueError(f"{name}: must be non-negative and finite, got {value}")
 
 
 class _Disturbance(ctypes.Structure):
-    _fields_ = [(name, ctypes.c_double) for name in
-                ("wobble_force_n", "wobble_torque_nm", "wash_radius_m", "wash_height_m", "wash_force_ratio")]
+    _fields_ = [(name, ctypes.c_double) for name in _FIELDS]
 
 
 _DOUBLES = ctypes.POINTER(ctypes.c_double)
-_lib: ctypes.CDLL | None = None
 
 
+@functools.cache
 def library() -> ctypes.CDLL:
     """The loaded plant library (loaded once)."""
-    global _lib
-    if _lib is None:
-        if not LIBRARY.is_file():
-            raise FileNotFoundError(f"{LIBRARY}: not built (make build/fw/plant/libcfplant.so; make test, "
-                                    "make hil and make bench build it)")
-        lib = ctypes.CDLL(str(LIBRARY))
-        lib.plant_body_size.restype = ctypes.c_uint32
-        lib.plant_ctl_state_size.restype = ctypes.c_uint32
-        lib.plant_init.argtypes = [ctypes.c_void_p, _DOUBLES, ctypes.c_uint64]
-        lib.plant_step.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32,
-                                   ctypes.POINTER(_Disturbance), _DOUBLES, ctypes.c_uint32, _DOUBLES]
-        lib.plant_get.argtypes = [ctypes.c_void_p, ctypes.c_uint32, _DOUBLES]
-        lib.plant_set.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.POINTER(ctypes.c_int32), _DOUBLES]
-        if lib.plant_ctl_state_size() == 0:
-            raise RuntimeError(f"{LIBRARY}: Bitcraze's controller state does not fit PLANT_CTL_STATE_MAX")
-        _lib = lib
-    return _lib
+    if not LIBRARY.is_file():
+        raise FileNotFoundError(f"{LIBRARY}: not built (make build/fw/plant/libcfplant.so; make test, "
+                                "make hil and make bench build it)")
+    lib = ctypes.CDLL(str(LIBRARY))
+    lib.plant_body_size.restype = ctypes.c_uint32
+    lib.plant_ctl_state_size.restype = ctypes.c_uint32
+    lib.plant_init.argtypes = [ctypes.c_void_p, _DOUBLES, ctypes.c_uint64]
+    lib.plant_step.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32,
+                               ctypes.POINTER(_Disturbance), _DOUBLES, ctypes.c_uint32, _DOUBLES]
+    lib.plant_get.argtypes = [ctypes.c_void_p, ctypes.c_uint32, _DOUBLES]
+    lib.plant_set.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.POINTER(ctypes.c_int32), _DOUBLES]
+    if lib.plant_ctl_state_size() == 0:
+        raise RuntimeError(f"{LIBRARY}: Bitcraze's controller state does not fit PLANT_CTL_STATE_MAX")
+    return lib
 
 
 def _doubles(array: FloatArray) -> ctypes._Pointer[ctypes.c_double]:
@@ -114,10 +120,10 @@ class Bodies:
         self.n = len(start)
         self._size = int(lib.plant_body_size())
         self._buffer = ctypes.create_string_buffer(self._size * self.n)
+        base = ctypes.addressof(self._buffer)
         for i, (at, seed) in enumerate(zip(start, seeds, strict=True)):
-            lib.plant_init(ctypes.addressof(self._buffer) + i * self._size, _doubles(np.ascontiguousarray(at)),
-                           seed & 0xFFFFFFFFFFFFFFFF)
-        self._disturbance = _Disturbance(*(getattr(disturbance, name) for name, _ in _Disturbance._fields_))
+            lib.plant_init(base + i * self._size, _doubles(np.ascontiguousarray(at)), seed % 2**64)
+        self._disturbance = _Disturbance(*(getattr(disturbance, name) for name in _FIELDS))
         self._modes = (ctypes.c_int32 * self.n)()
         self._out = np.zeros((self.n, ROW))
         self.tick = 0
@@ -126,7 +132,8 @@ class Bodies:
     def copy(self) -> Bodies:
         """An independent copy (controller state, noise generator and all)."""
         other = Bodies.__new__(Bodies)
-        other.n, other._size, other._disturbance, other.tick = self.n, self._size, self._disturbance, self.tick
+        other.n, other._size, other.tick = self.n, self._size, self.tick
+        other._disturbance = self._disturbance
         other._buffer = ctypes.create_string_buffer(self._buffer.raw, len(self._buffer))
         other._modes = (ctypes.c_int32 * self.n)(*self._modes)
         other._out = np.zeros((self.n, ROW))
@@ -145,7 +152,8 @@ class Bodies:
         wash acts on these; ``trace`` (ticks x n x ROW), if given, receives the states after each tick."""
         if ticks <= 0:
             return
-        src = None if sources is None or len(sources) == 0 else np.ascontiguousarray(sources, dtype=np.float64)
+        empty = sources is None or len(sources) == 0
+        src = None if empty else np.ascontiguousarray(sources, dtype=np.float64)
         out = None if trace is None else _doubles(trace)
         library().plant_step(self._buffer, self.n, ticks, ctypes.byref(self._disturbance),
                              None if src is None else _doubles(src), 0 if src is None else len(src), out)
@@ -157,5 +165,5 @@ class Bodies:
         return self._out.copy()
 
 
-__all__ = ["HOVER", "LIBRARY", "PLANT_KINDS", "ROW", "TICK_S", "VELOCITY", "VELOCITY_ZHOLD", "Bodies", "Disturbance",
-           "PlantKind", "library"]
+__all__ = ["HOVER", "LIBRARY", "PLANT_KINDS", "ROW", "TICK_S", "VELOCITY", "VELOCITY_ZHOLD", "Bodies",
+           "Disturbance", "PlantKind", "library"]

@@ -11,8 +11,11 @@ Each emulated agent is a thesis non-DUT drone: it runs plain AFC (no RAL) on wha
   on floats (the step's hot path); tests/emulator/test_neighbours.py holds them equal to afc's.
 * Before ``engage_s`` every agent hovers above its start at the formation's altitude (take-off).
 * Velocity tracking is first order with time constant ``tau_s``, integrated exactly for a command
-  held over each step. The estimate each agent flies on and broadcasts is truth plus a Gauss-Markov
-  error (std ``estimate_noise_m``, correlation time ``estimate_tau_s``; 0 = white).
+  held over each step; or, with ``flight`` (the scenario's flying plant), each agent is a Crazyflie
+  rigid body (:mod:`emulator.flight`) whose Bitcraze controller is given the command as a world
+  velocity setpoint, all agents stepped by one native call per step (the DUT's body washes them).
+  The estimate each agent flies on and broadcasts is truth plus a Gauss-Markov error (std
+  ``estimate_noise_m``, correlation time ``estimate_tau_s``; 0 = white).
 * Time: integration steps end on multiples of ``dt_s`` and on every event/engage time, whatever the
   pattern of ``step_to`` calls; a reception counts from the first step that starts at or after
   its time (so the trajectory does not depend on when the world calls ``step_to`` or ``hear``, as
@@ -35,6 +38,7 @@ from typing import Final, Literal
 import numpy as np
 import numpy.typing as npt
 
+from emulator.flight import TICK_S, VELOCITY, Bodies, Disturbance
 from emulator.formation import Formation
 from emulator.types import FloatArray, Vec3
 
@@ -128,7 +132,8 @@ class Swarm:
     """
 
     def __init__(self, formation: Formation, starts: npt.ArrayLike, dut_index: int | None,
-                 params: SwarmParams, events: Sequence[AgentEvent], rng: np.random.Generator) -> None:
+                 params: SwarmParams, events: Sequence[AgentEvent], rng: np.random.Generator,
+                 flight: Disturbance | None = None) -> None:
         n, d = len(formation.ids), formation.d
         start = np.array(starts, dtype=np.float64)
         if start.shape != (n, 3) or not np.isfinite(start).all():
@@ -146,6 +151,13 @@ class Swarm:
         self._bodies = [_Body(at, error) for at, error in zip(start.tolist(), errors, strict=True)]
         """True positions and velocities at the end of the last step, and the estimate errors: what each
         agent flies on and broadcasts is position + error."""
+        self._flying: Bodies | None = None
+        """The emulated agents' flying bodies (rows in the order of ``emulated``), or None (the lag)."""
+        if flight is not None:
+            seeds = [int(seed) for seed in rng.integers(0, 2**63, size=len(self.emulated))]
+            self._flying = Bodies(start[list(self.emulated)], seeds, flight)
+            self._flying.command([VELOCITY] * len(self.emulated), np.zeros((len(self.emulated), 3)))
+        self._fly_command = np.zeros((len(self.emulated), 3))
         self._heard = [0.0] * (n * n * d)
         """What agent i last heard of agent j (law axes), at (i n + j) d."""
         self._heard_t = [[_NEVER] * n for _ in range(n)]
@@ -258,6 +270,8 @@ class Swarm:
         bodies = self._bodies
         estimate = [0.0, 0.0, 0.0]
         command = [0.0, 0.0, 0.0]
+        flying = self._flying is not None
+        row = 0
         for i in range(self._n):
             # Agent i's estimate is read before its own update, the same as if all were read first:
             # the commands depend on no other agent's state of this step.
@@ -265,12 +279,19 @@ class Swarm:
             estimate[0], estimate[1], estimate[2] = b.px + b.ex, b.py + b.ey, b.pz + b.ez
             self._command(i, estimate, command)
             cx, cy, cz = command[0], command[1], command[2]
+            if flying:
+                if i != self._dut:
+                    self._fly_command[row] = (cx, cy, cz)
+                    row += 1
+                continue
             b.px = b.px + lag * b.vx + (h - lag) * cx
             b.vx = decay * b.vx + (1.0 - decay) * cx
             b.py = b.py + lag * b.vy + (h - lag) * cy
             b.vy = decay * b.vy + (1.0 - decay) * cy
             b.pz = b.pz + lag * b.vz + (h - lag) * cz
             b.vz = decay * b.vz + (1.0 - decay) * cz
+        if flying:
+            self._fly(self._t + h)
         if kick > 0.0:
             if full_step:
                 noise, at = self._full_step_noise()
@@ -281,6 +302,21 @@ class Swarm:
                 b.ey = b.ey * memory + noise[at + 1]
                 b.ez = b.ez * memory + noise[at + 2]
                 at += 3
+
+    def _fly(self, t_s: float) -> None:
+        """Fly the emulated agents' bodies to ``t_s`` on this step's commands."""
+        bodies = self._flying
+        assert bodies is not None
+        emulated = self.emulated
+        bodies.command([VELOCITY] * len(emulated), self._fly_command)
+        dut = None
+        if self._dut >= 0:
+            b = self._bodies[self._dut]
+            dut = np.array([[b.px, b.py, b.pz]])
+        bodies.step(round(t_s / TICK_S) - bodies.tick, sources=dut)
+        for agent, state in zip(emulated, bodies.states().tolist(), strict=True):
+            b = self._bodies[agent]
+            b.px, b.py, b.pz, b.vx, b.vy, b.vz = state[0], state[1], state[2], state[3], state[4], state[5]
 
     def _command(self, i: int, estimate: list[float], out: list[float]) -> None:
         """Agent ``i``'s velocity command into ``out`` from its ``estimate`` (x, y, z): the position

@@ -17,7 +17,11 @@ missing with ``fc.missingDrone`` from that time, as the thesis's RAL experiment 
 ``positioning`` ("uwb" | "ideal").
 
 ``[neighbours]``: the :class:`emulator.neighbours.SwarmParams` fields (all optional, defaults of
-SwarmParams) - the emulated agents' dynamics.
+SwarmParams) - the emulated agents' dynamics (with the ideal plant: their velocity lag).
+
+``[swarm]``: ``plant`` ("flying", the default: every drone a Crazyflie rigid body flown by Bitcraze's
+controller, :mod:`emulator.flight`; "ideal": the first-order velocity tracker) and the
+:class:`emulator.flight.Disturbance` fields (all optional).
 
 ``[p2p]``: how emulated agents broadcast: ``policy`` "rate" (every ``1 / rate_hz`` s, each period
 drawn uniformly within +-``jitter_s``) or "thesis" (like the fork: try on every radio event,
@@ -49,6 +53,7 @@ from emulator.clock import ClockParams
 from emulator.device import DeviceId, agent_name
 from emulator.errors import FixtureError
 from emulator.fixture import check_keys, integer, number, read_fixture, text, vector
+from emulator.flight import PLANT_KINDS, Disturbance, PlantKind
 from emulator.formation import Formation, load_formation
 from emulator.neighbours import AgentEvent, EventKind, SwarmParams
 from emulator.types import Vec3
@@ -58,7 +63,7 @@ Positioning = Literal["uwb", "ideal"]
 P2pPolicy = Literal["rate", "thesis"]
 EVENT_KINDS = ("drift", "silent", "resume")
 _TOP_REQUIRED = ("name", "description", "seed", "duration_s", "anchors", "formation", "starts", "dut")
-_TOP_OPTIONAL = ("agents", "neighbours", "p2p", "channel", "clocks", "event", "variant")
+_TOP_OPTIONAL = ("agents", "neighbours", "swarm", "p2p", "channel", "clocks", "event", "variant")
 MAX_SEED = 2**63 - 1
 T = TypeVar("T")
 
@@ -113,6 +118,11 @@ class Scenario:
     channel: ChannelParams
     clocks: ClockParams
     events: tuple[AgentEvent, ...]
+    plant: PlantKind = "flying"
+    """How every drone's body moves: "flying" (Crazyflie rigid bodies flown by Bitcraze's controller,
+    emulator.flight) or "ideal" (the first-order velocity tracker, for fast unit tests)."""
+    disturbance: Disturbance = dataclasses.field(default_factory=Disturbance)
+    """The flying plant's seeded disturbances."""
 
     def agent_name(self, index: int) -> str:
         """Device name of formation agent ``index``."""
@@ -197,8 +207,9 @@ def _build(data: Mapping[str, Any], path: str, variant: str | None, names: tuple
     channel = ChannelParams.from_table(_table(data.get("channel", {}), path, "channel"), path)
     clocks = _clocks(_table(data.get("clocks", {}), path, "clocks"), path)
     events = _events(data.get("event", []), path, formation, dut.index, present, duration)
+    plant, disturbance = _plant(_table(data.get("swarm", {}), path, "swarm"), path)
     return Scenario(name, description, path, variant, names, seed, duration, anchors, formation, starts,
-                    present, dut, swarm, p2p, channel, clocks, events)
+                    present, dut, swarm, p2p, channel, clocks, events, plant, disturbance)
 
 
 def _load_named(loader: Any, value: object, path: str, where: str) -> Any:
@@ -319,6 +330,12 @@ def _present(value: object, path: str, formation: Formation, dut_index: int) -> 
 
 def _swarm(table: dict[str, Any], path: str) -> SwarmParams:
     return _numbers_dataclass(SwarmParams, table, path, "neighbours")
+
+
+def _plant(table: dict[str, Any], path: str) -> tuple[PlantKind, Disturbance]:
+    rest = dict(table)
+    plant = cast(PlantKind, _choice(rest.pop("plant", "flying"), path, "swarm.plant", PLANT_KINDS))
+    return plant, _numbers_dataclass(Disturbance, rest, path, "swarm")
 
 
 def _p2p(table: dict[str, Any], path: str) -> P2pSpec:

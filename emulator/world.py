@@ -311,7 +311,8 @@ class World:
     def _build_agents(self) -> None:
         sc = self.scenario
         self.swarm = Swarm(sc.formation, np.array(sc.starts), sc.dut.index, sc.swarm, sc.events,
-                           generator(self.seed, Purpose.SWARM))
+                           generator(self.seed, Purpose.SWARM),
+                           sc.disturbance if sc.plant == "flying" else None)
         self._radio_ids = sc.formation.ids
         self._agent_index = {agent_name(self._radio_ids[i]): i for i in sc.present}
         self._emulated_names = tuple(sc.agent_name(i) for i in sc.emulated)

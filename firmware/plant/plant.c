@@ -295,10 +295,19 @@ static void tick(plant_body_t *b, const plant_disturbance_t *d, const plant_body
     motors_thrust_pwm_t pwm;
     powerDistribution(&s_control, &uncapped);
     powerDistributionCap(&uncapped, &pwm);
+    /* Gauss-Markov wobble: memory a over one tick, innovation keeping the std stationary. */
+    const double a = d->wobble_tau_s > 0.0 ? exp(-1.0 / (PLANT_TICK_HZ * d->wobble_tau_s)) : 0.0;
+    const double kick = sqrt(1.0 - a * a);
     double force[3], torque[3];
-    for (int a = 0; a < 3; a++) {
-        force[a] = d->wobble_force_n > 0.0 ? d->wobble_force_n * gauss(b->rng) : 0.0;
-        torque[a] = d->wobble_torque_nm > 0.0 ? d->wobble_torque_nm * gauss(b->rng) : 0.0;
+    for (int k = 0; k < 3; k++) {
+        if (d->wobble_force_n > 0.0) {
+            b->wobble[k] = a * b->wobble[k] + kick * d->wobble_force_n * gauss(b->rng);
+        }
+        if (d->wobble_torque_nm > 0.0) {
+            b->wobble[3 + k] = a * b->wobble[3 + k] + kick * d->wobble_torque_nm * gauss(b->rng);
+        }
+        force[k] = b->wobble[k];
+        torque[k] = b->wobble[3 + k];
     }
     for (uint32_t j = 0; j < n; j++) {
         if (&batch[j] != b) {

@@ -27,8 +27,9 @@ enum plant_mode {
 };
 
 typedef struct {
-    double wobble_force_n;    /* std of each axis of the white force noise, N */
-    double wobble_torque_nm;  /* std of each axis of the white torque noise, N m */
+    double wobble_force_n;    /* std of each axis of the force noise (Gauss-Markov), N */
+    double wobble_torque_nm;  /* std of each axis of the torque noise (Gauss-Markov), N m */
+    double wobble_tau_s;      /* correlation time of both (0 = white at the tick) */
     double wash_radius_m;     /* horizontal radius of a drone's propeller wash */
     double wash_height_m;     /* how far below a drone its wash reaches */
     double wash_force_ratio;  /* peak downward wash force over the weight of the drone below */
@@ -42,6 +43,7 @@ typedef struct {
     double setpoint[3];
     int32_t mode;
     uint32_t tick;                 /* the body's stabilizer step */
+    double wobble[6];              /* current force (N) and torque (N m) noise */
     uint64_t rng[2];               /* xorshift128+ state, from the scenario seed */
     uint8_t ctl[PLANT_CTL_STATE_MAX];
 } plant_body_t;

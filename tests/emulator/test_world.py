@@ -146,7 +146,7 @@ def test_neighbours_p2p_reaches_the_dut_and_each_other(ral: Scenario) -> None:
 
 
 def test_drift_event_moves_drone_4_at_0_1_m_s(ral: Scenario) -> None:
-    early = dataclasses.replace(ral, events=(AgentEvent(3.0, 3, "drift", (0.1, 0.0, 0.0)),))
+    early = dataclasses.replace(ral, plant="ideal", events=(AgentEvent(3.0, 3, "drift", (0.1, 0.0, 0.0)),))
     world = World(early, channel=NOISE_FREE)
     world.advance(4.0)
     a = world.truth().agents["0x20"]

@@ -1,0 +1,161 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The DUT's flying body: a Crazyflie 2.1 rigid body flown by Bitcraze's controller
+(:mod:`emulator.flight`), a :class:`hil.plant.Body` like the ideal :class:`hil.plant.Plant`.
+
+Setpoints are read as the ideal plant reads them: before ``engage_s`` and before the first
+setpoint the controller holds the hover point above the start (the formation's altitude when
+d = 2); a POSITION setpoint is an absolute position; a VELOCITY setpoint is a world velocity, with
+``z_hold`` an absolute altitude. A setpoint takes effect from the first controller tick (1 ms) at
+or after the bench time it was applied.
+
+:meth:`FlyingPlant.state` answers from the kept ticks (``HISTORY_S`` back), the committed state,
+or a prediction with the setpoints known so far (the body is copied and flown ahead, noise and
+all, so a prediction without a new setpoint is exactly what a commit will give). Between ticks the
+state is extrapolated from the tick before (exact to a few micrometres within 1 ms).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Sequence
+
+import numpy as np
+
+from emulator.flight import HOVER, ROW, TICK_S, VELOCITY, VELOCITY_ZHOLD, Bodies, Disturbance
+from emulator.types import FloatArray, Vec3
+from hil.link import frames as lf
+from hil.plant import HISTORY_S, BodyState
+
+_EPS = 1e-9
+_CHUNK = 20
+"""Ticks predicted at once (the world asks up to a lockstep window ahead)."""
+Command = tuple[int, Vec3]
+"""A plant setpoint: mode (emulator.flight HOVER, VELOCITY, VELOCITY_ZHOLD) and three values."""
+
+
+class FlyingPlant:
+    """True state of the DUT's flying body (world frame)."""
+
+    def __init__(self, start: Sequence[float], altitude: float, d: int, engage_s: float, seed: int,
+                 disturbance: Disturbance) -> None:
+        if len(start) != 3 or not all(math.isfinite(v) for v in start):
+            raise ValueError(f"start: must be 3 finite numbers, got {start}")
+        self._engage_k = max(0, math.ceil(engage_s / TICK_S - _EPS))
+        hover_z = altitude if d == 2 else float(start[2])
+        self._hover = (HOVER, (float(start[0]), float(start[1]), hover_z))
+        self._body = Bodies(np.array([start], dtype=np.float64), [seed], disturbance)
+        self._body.command([HOVER], np.array([self._hover[1]]))
+        self._current = self._hover
+        self._pending: deque[tuple[int, Command]] = deque()
+        keep = max(2, round(HISTORY_S / TICK_S))
+        self._history = np.zeros((keep, ROW))
+        """Row k % keep: the state at tick k (k from committed - keep + 1 to committed)."""
+        self._history[0] = self._body.states()[0]
+        self._oldest = 0
+        self._ahead: FloatArray = np.zeros((0, ROW))
+        """Predicted states of ticks committed + 1, ... (cleared by apply and commit)."""
+        self._ahead_body: Bodies | None = None
+        self._ahead_current = self._current
+        self.applied = 0
+        """Setpoints that took effect (the ones before engage_s are ignored, as the pilot holds the DUT)."""
+
+    @property
+    def committed_s(self) -> float:
+        return self._body.tick * TICK_S
+
+    def apply(self, t_s: float, setpoint: lf.Setpoint) -> None:
+        """A setpoint the DUT issued, delivered to the bench at bench time ``t_s``."""
+        if not t_s >= self.committed_s - _EPS:
+            raise ValueError(f"t_s: {t_s} is before the committed time {self.committed_s}")
+        if not all(math.isfinite(v) for v in setpoint.v):
+            raise ValueError(f"setpoint {setpoint.sp_seq}: non-finite components {setpoint.v}")
+        k = max(self._engage_k, math.ceil(t_s / TICK_S - _EPS))
+        self._pending.append((k, _command(setpoint)))
+        self._ahead_body = None
+
+    def commit(self, t_s: float) -> None:
+        """Fix the trajectory up to ``t_s`` (the end of a lockstep window)."""
+        target = math.floor(t_s / TICK_S + _EPS)
+        if self._body.tick >= target:
+            return
+        self._ahead_body = None
+        trace, self._current, switched = _fly(self._body, target, self._pending, self._current)
+        self.applied += switched
+        keep = len(self._history)
+        first = self._body.tick - len(trace) + 1
+        for j, row in enumerate(trace):
+            self._history[(first + j) % keep] = row
+        self._oldest = max(self._oldest, self._body.tick - keep + 1)
+
+    def state(self, t_s: float) -> tuple[Vec3, Vec3]:
+        """(position, velocity) at ``t_s``: from the kept ticks, the committed state, or predicted."""
+        row, h = self._row(t_s)
+        pos = (row[0] + h * (row[3] + 0.5 * h * row[6]), row[1] + h * (row[4] + 0.5 * h * row[7]),
+               row[2] + h * (row[5] + 0.5 * h * row[8]))
+        vel = (row[3] + h * row[6], row[4] + h * row[7], row[5] + h * row[8])
+        return pos, vel
+
+    def position(self, t_s: float) -> Vec3:
+        """True position at ``t_s`` (the world's ``dut_position``)."""
+        return self.state(t_s)[0]
+
+    def body(self, t_s: float) -> BodyState:
+        """The body at ``t_s``: attitude, body rates and world acceleration of the tick before."""
+        pos, vel = self.state(t_s)
+        row, _ = self._row(t_s)
+        return BodyState(max(0.0, t_s), pos, vel, (row[6], row[7], row[8]),
+                         (row[9], row[10], row[11], row[12]), (row[13], row[14], row[15]))
+
+    def _row(self, t_s: float) -> tuple[list[float], float]:
+        t = max(0.0, t_s)
+        k = math.floor(t / TICK_S + _EPS)
+        h = max(0.0, t - k * TICK_S)
+        committed = self._body.tick
+        if k <= committed:
+            if k < self._oldest:
+                raise ValueError(f"t_s: {t_s:.3f} s is older than the plant keeps "
+                                 f"({self._oldest * TICK_S:.3f} s)")
+            return list(self._history[k % len(self._history)]), h
+        ahead = k - committed - 1
+        if self._ahead_body is None:
+            self._ahead_body = self._body.copy()
+            self._ahead_current = self._current
+            self._ahead = np.zeros((0, ROW))
+        while ahead >= len(self._ahead):
+            body = self._ahead_body
+            pending = deque(item for item in self._pending if item[0] >= body.tick)
+            trace, self._ahead_current, _ = _fly(body, max(k, body.tick + _CHUNK), pending,
+                                                 self._ahead_current)
+            self._ahead = np.concatenate([self._ahead, trace])
+        return list(self._ahead[ahead]), h
+
+
+def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current: Command
+         ) -> tuple[FloatArray, Command, int]:
+    """Fly ``body`` to tick ``target``, switching to each pending setpoint as it falls due (popped);
+    (the state after each tick flown, the setpoint held at the end, setpoints switched to)."""
+    trace = np.zeros((target - body.tick, 1, ROW))
+    done = switched = 0
+    while body.tick < target:
+        while pending and pending[0][0] <= body.tick:
+            current = pending.popleft()[1]
+            body.command([current[0]], np.array([current[1]]))
+            switched += 1
+        stop = min(target, pending[0][0]) if pending else target
+        ticks = stop - body.tick
+        body.step(ticks, trace=trace[done:done + ticks])
+        done += ticks
+    return trace[:, 0, :], current, switched
+
+
+def _command(setpoint: lf.Setpoint) -> Command:
+    v = (float(setpoint.v[0]), float(setpoint.v[1]), float(setpoint.v[2]))
+    if setpoint.kind == lf.SetpointKind.POSITION:
+        return HOVER, v
+    if setpoint.z_hold:
+        return VELOCITY_ZHOLD, (v[0], v[1], float(setpoint.z_hold_m))
+    return VELOCITY, v
+
+
+__all__ = ["FlyingPlant"]
