@@ -1,0 +1,71 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""The DUT's flying body (hil.flight.FlyingPlant): setpoints, history, prediction, IMU state."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from emulator.flight import Disturbance
+from hil.flight import FlyingPlant
+from hil.link import frames as lf
+
+
+def _velocity(seq: int, vx: float, vy: float, z: float) -> lf.Setpoint:
+    return lf.Setpoint(seq, 0, lf.SetpointKind.VELOCITY, 1, True, (vx, vy, 0.0), z)
+
+
+def _plant(start: tuple[float, float, float] = (0.0, 0.0, 1.0), engage_s: float = 0.0) -> FlyingPlant:
+    return FlyingPlant(start, 1.0, 2, engage_s, 7, Disturbance())
+
+
+def test_hovers_at_its_start_then_follows_a_velocity_setpoint_with_z_hold() -> None:
+    plant = _plant()
+    plant.commit(1.0)
+    assert math.dist(plant.position(1.0), (0.0, 0.0, 1.0)) < 0.03
+    plant.apply(1.0, _velocity(1, 0.4, 0.0, 1.2))
+    plant.commit(4.0)
+    (x, y, z), (vx, _, _) = plant.state(4.0)
+    assert plant.applied == 1
+    assert 0.8 < x < 1.2 and abs(y) < 0.05 and abs(z - 1.2) < 0.05
+    assert abs(vx - 0.4) < 0.05
+
+
+def test_prediction_is_what_the_commit_gives() -> None:
+    plant = _plant()
+    plant.commit(0.5)
+    plant.apply(0.5, _velocity(1, 0.5, -0.2, 1.0))
+    ahead = [plant.position(0.5 + k * 0.0037) for k in range(1, 12)]
+    body = plant.body(0.53)
+    plant.commit(0.55)
+    assert ahead == [plant.position(0.5 + k * 0.0037) for k in range(1, 12)]
+    assert body == plant.body(0.53)
+
+
+def test_setpoints_before_engage_are_held_back_and_old_times_refused() -> None:
+    plant = _plant((0.5, 0.5, 0.0), engage_s=2.0)
+    plant.apply(0.0, _velocity(1, 0.5, 0.0, 1.0))
+    plant.commit(2.0)
+    x, y, z = plant.position(2.0)
+    assert abs(x - 0.5) < 0.03 and abs(y - 0.5) < 0.03 and z > 0.7  # took off, no x motion yet
+    assert plant.applied == 0
+    plant.commit(3.0)
+    assert plant.applied == 1 and plant.position(3.0)[0] > 0.6
+    plant.commit(6.0)
+    with pytest.raises(ValueError, match="older than the plant keeps"):
+        plant.position(1.0)
+    with pytest.raises(ValueError, match="before the committed time"):
+        plant.apply(5.0, _velocity(2, 0.0, 0.0, 1.0))
+
+
+def test_body_reports_tilt_rates_and_acceleration_while_accelerating() -> None:
+    plant = _plant()
+    plant.commit(0.5)
+    plant.apply(0.5, lf.Setpoint(1, 0, lf.SetpointKind.POSITION, 0, False, (1.0, 0.0, 1.0), 0.0))
+    plant.commit(0.6)
+    body = plant.body(0.6)
+    assert body.acc[0] > 1.0  # accelerating in +x
+    assert body.attitude[2] > 0.02  # pitched nose down (rotation about +y)
+    level = _plant().body(0.0)
+    assert level.attitude == (1.0, 0.0, 0.0, 0.0) and level.acc == (0.0, 0.0, 0.0)
