@@ -146,8 +146,9 @@ def test_propeller_wash_pushes_the_drone_below_down() -> None:
 
 def test_scenarios_fly_by_default_and_name_the_ideal_tracker() -> None:
     assert load_scenario("ral_drift").plant == "flying"
-    assert _plant({"plant": "ideal", "wobble_force_n": 0.0}, "x.toml") == ("ideal", Disturbance(wobble_force_n=0.0))
-    with pytest.raises(FixtureError, match="swarm.plant"):
+    ideal = _plant({"plant": "ideal", "wobble_force_n": 0.0}, "x.toml")
+    assert ideal == ("ideal", Disturbance(wobble_force_n=0.0))
+    with pytest.raises(FixtureError, match=r"swarm\.plant"):
         _plant({"plant": "fast"}, "x.toml")
-    with pytest.raises(FixtureError, match="swarm.wash_radius_m"):
+    with pytest.raises(FixtureError, match=r"swarm\.wash_radius_m"):
         _plant({"wash_radius_m": -1.0}, "x.toml")
