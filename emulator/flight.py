@@ -51,7 +51,7 @@ class Disturbance:
     The hover wobble is a force and a torque noise, each axis a Gauss-Markov process. Its defaults
     are not a measurement of a real Crazyflie: they are sized so that a body hovering on its true
     state wanders about 1 cm rms per horizontal axis (0.5 cm in z, tilt about 0.8 degrees rms;
-    measured on this model, 30 s of hover, by tests/emulator/test_flight.py), the order of a
+    measured on this model, 30 s of hover, by tests/emulator/test_flying_bodies.py), the order of a
     motion-capture-flown Crazyflie's hover. The propeller wash radius follows the Crazyswarm's
     downwash ellipsoid (Hönig et al. 2018, "Trajectory planning for quadrotor swarms", radius
     0.12 m, half height 0.3 m; the wash height is twice that half height); its peak force ratio is
