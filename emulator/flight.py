@@ -82,7 +82,8 @@ class _Disturbance(ctypes.Structure):
     _fields_ = [(name, ctypes.c_double) for name in _FIELDS]
 
 
-_DOUBLES = ctypes.POINTER(ctypes.c_double)
+_P = ctypes.c_void_p
+_U32 = ctypes.c_uint32
 
 
 @functools.cache
@@ -92,24 +93,22 @@ def library() -> ctypes.CDLL:
         raise FileNotFoundError(f"{LIBRARY}: not built (make build/fw/plant/libcfplant.so; make test, "
                                 "make hil and make bench build it)")
     lib = ctypes.CDLL(str(LIBRARY))
-    lib.plant_body_size.restype = ctypes.c_uint32
-    lib.plant_ctl_state_size.restype = ctypes.c_uint32
-    lib.plant_init.argtypes = [ctypes.c_void_p, _DOUBLES, ctypes.c_uint64]
-    lib.plant_step.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.c_uint32,
-                               ctypes.POINTER(_Disturbance), _DOUBLES, ctypes.c_uint32, _DOUBLES]
-    lib.plant_get.argtypes = [ctypes.c_void_p, ctypes.c_uint32, _DOUBLES]
-    lib.plant_set.argtypes = [ctypes.c_void_p, ctypes.c_uint32, ctypes.POINTER(ctypes.c_int32), _DOUBLES]
+    lib.plant_body_size.restype = _U32
+    lib.plant_ctl_state_size.restype = _U32
+    lib.plant_init.argtypes = [_P, _P, ctypes.c_uint64]
+    lib.plant_step.argtypes = [_P, _U32, _U32, _P, _P, _P, _P, _U32, _P, _P]
+    lib.plant_get.argtypes = [_P, _U32, _P]
     if lib.plant_ctl_state_size() == 0:
         raise RuntimeError(f"{LIBRARY}: Bitcraze's controller state does not fit PLANT_CTL_STATE_MAX")
     return lib
 
 
-def _doubles(array: FloatArray) -> ctypes._Pointer[ctypes.c_double]:
-    return array.ctypes.data_as(_DOUBLES)
-
-
 class Bodies:
-    """``n`` flying bodies stepped together (every body's propeller wash acts on the others)."""
+    """``n`` flying bodies stepped together (every body's propeller wash acts on the others).
+
+    Their setpoints are :attr:`modes` and :attr:`setpoints` (n x 3), read at every :meth:`step`:
+    write them in place or with :meth:`command`. Calls pass preallocated buffers by address (the
+    swarm steps every 5 ms)."""
 
     def __init__(self, starts: FloatArray, seeds: list[int], disturbance: Disturbance) -> None:
         lib = library()
@@ -122,47 +121,55 @@ class Bodies:
         self._buffer = ctypes.create_string_buffer(self._size * self.n)
         base = ctypes.addressof(self._buffer)
         for i, (at, seed) in enumerate(zip(start, seeds, strict=True)):
-            lib.plant_init(base + i * self._size, _doubles(np.ascontiguousarray(at)), seed % 2**64)
+            lib.plant_init(base + i * self._size, np.ascontiguousarray(at).ctypes.data, seed % 2**64)
         self._disturbance = _Disturbance(*(getattr(disturbance, name) for name in _FIELDS))
-        self._modes = (ctypes.c_int32 * self.n)()
+        self.modes = np.full(self.n, HOVER, dtype=np.int32)
+        self.setpoints = start.copy()
         self._out = np.zeros((self.n, ROW))
         self.tick = 0
         """Ticks stepped since the start."""
+        self._addresses()
+
+    def _addresses(self) -> None:
+        self._args = (ctypes.addressof(self._buffer), self.n, ctypes.addressof(self._disturbance),
+                      self.modes.ctypes.data, self.setpoints.ctypes.data, self._out.ctypes.data)
 
     def copy(self) -> Bodies:
-        """An independent copy (controller state, noise generator and all)."""
+        """An independent copy (controller state, noise generator, setpoints and all)."""
         other = Bodies.__new__(Bodies)
         other.n, other._size, other.tick = self.n, self._size, self.tick
-        other._disturbance = self._disturbance
         other._buffer = ctypes.create_string_buffer(self._buffer.raw, len(self._buffer))
-        other._modes = (ctypes.c_int32 * self.n)(*self._modes)
-        other._out = np.zeros((self.n, ROW))
+        other._disturbance = _Disturbance.from_buffer_copy(self._disturbance)
+        other.modes, other.setpoints, other._out = self.modes.copy(), self.setpoints.copy(), self._out.copy()
+        other._addresses()
         return other
 
     def command(self, modes: list[int], setpoints: FloatArray) -> None:
         """Each body's setpoint: a mode (:data:`HOVER`, :data:`VELOCITY`, :data:`VELOCITY_ZHOLD`) and
-        three values (n x 3), held until the next call."""
-        points = np.ascontiguousarray(setpoints, dtype=np.float64)
-        for i, mode in enumerate(modes):
-            self._modes[i] = mode
-        library().plant_set(self._buffer, self.n, self._modes, _doubles(points))
+        three values (n x 3), held until changed."""
+        self.modes[:] = modes
+        self.setpoints[:] = setpoints
 
-    def step(self, ticks: int, sources: FloatArray | None = None, trace: FloatArray | None = None) -> None:
-        """Advance every body by ``ticks`` controller ticks. ``sources`` (m x 3): other drones whose
-        wash acts on these; ``trace`` (ticks x n x ROW), if given, receives the states after each tick."""
-        if ticks <= 0:
-            return
-        empty = sources is None or len(sources) == 0
-        src = None if empty else np.ascontiguousarray(sources, dtype=np.float64)
-        out = None if trace is None else _doubles(trace)
-        library().plant_step(self._buffer, self.n, ticks, ctypes.byref(self._disturbance),
-                             None if src is None else _doubles(src), 0 if src is None else len(src), out)
-        self.tick += ticks
+    def step(self, ticks: int, sources: FloatArray | None = None,
+             trace: FloatArray | None = None) -> FloatArray:
+        """Advance every body by ``ticks`` controller ticks; the n x :data:`ROW` states after (a buffer
+        the next step overwrites). ``sources`` (m x 3, C-contiguous float64): other drones whose wash
+        acts on these; ``trace`` (ticks x n x ROW, C-contiguous), if given, receives the states after
+        each tick."""
+        if ticks > 0:
+            body, n, disturbance, modes, setpoints, out = self._args
+            ns = 0 if sources is None else len(sources)
+            library().plant_step(body, n, ticks, disturbance, modes, setpoints,
+                                 None if ns == 0 or sources is None else sources.ctypes.data, ns,
+                                 None if trace is None else trace.ctypes.data, out)
+            self.tick += ticks
+        return self._out
 
     def states(self) -> FloatArray:
         """n x :data:`ROW` current states (a fresh array)."""
-        library().plant_get(self._buffer, self.n, _doubles(self._out))
-        return self._out.copy()
+        out = np.zeros((self.n, ROW))
+        library().plant_get(self._args[0], self.n, out.ctypes.data)
+        return out
 
 
 __all__ = ["HOVER", "LIBRARY", "PLANT_KINDS", "ROW", "TICK_S", "VELOCITY", "VELOCITY_ZHOLD", "Bodies",

@@ -153,11 +153,11 @@ class Swarm:
         agent flies on and broadcasts is position + error."""
         self._flying: Bodies | None = None
         """The emulated agents' flying bodies (rows in the order of ``emulated``), or None (the lag)."""
+        self._dut_source = np.zeros((1, 3))
         if flight is not None:
             seeds = [int(seed) for seed in rng.integers(0, 2**63, size=len(self.emulated))]
             self._flying = Bodies(start[list(self.emulated)], seeds, flight)
             self._flying.command([VELOCITY] * len(self.emulated), np.zeros((len(self.emulated), 3)))
-        self._fly_command = np.zeros((len(self.emulated), 3))
         self._heard = [0.0] * (n * n * d)
         """What agent i last heard of agent j (law axes), at (i n + j) d."""
         self._heard_t = [[_NEVER] * n for _ in range(n)]
@@ -270,7 +270,7 @@ class Swarm:
         bodies = self._bodies
         estimate = [0.0, 0.0, 0.0]
         command = [0.0, 0.0, 0.0]
-        flying = self._flying is not None
+        setpoints = None if self._flying is None else self._flying.setpoints
         row = 0
         for i in range(self._n):
             # Agent i's estimate is read before its own update, the same as if all were read first:
@@ -279,9 +279,9 @@ class Swarm:
             estimate[0], estimate[1], estimate[2] = b.px + b.ex, b.py + b.ey, b.pz + b.ez
             self._command(i, estimate, command)
             cx, cy, cz = command[0], command[1], command[2]
-            if flying:
+            if setpoints is not None:
                 if i != self._dut:
-                    self._fly_command[row] = (cx, cy, cz)
+                    setpoints[row] = (cx, cy, cz)
                     row += 1
                 continue
             b.px = b.px + lag * b.vx + (h - lag) * cx
@@ -290,7 +290,7 @@ class Swarm:
             b.vy = decay * b.vy + (1.0 - decay) * cy
             b.pz = b.pz + lag * b.vz + (h - lag) * cz
             b.vz = decay * b.vz + (1.0 - decay) * cz
-        if flying:
+        if setpoints is not None:
             self._fly(self._t + h)
         if kick > 0.0:
             if full_step:
@@ -304,17 +304,16 @@ class Swarm:
                 at += 3
 
     def _fly(self, t_s: float) -> None:
-        """Fly the emulated agents' bodies to ``t_s`` on this step's commands."""
+        """Fly the emulated agents' bodies to ``t_s`` on this step's commands (their setpoints)."""
         bodies = self._flying
         assert bodies is not None
-        emulated = self.emulated
-        bodies.command([VELOCITY] * len(emulated), self._fly_command)
-        dut = None
+        sources = None
         if self._dut >= 0:
             b = self._bodies[self._dut]
-            dut = np.array([[b.px, b.py, b.pz]])
-        bodies.step(round(t_s / TICK_S) - bodies.tick, sources=dut)
-        for agent, state in zip(emulated, bodies.states().tolist(), strict=True):
+            sources = self._dut_source
+            sources[0] = (b.px, b.py, b.pz)
+        states = bodies.step(round(t_s / TICK_S) - bodies.tick, sources).tolist()
+        for agent, state in zip(self.emulated, states, strict=True):
             b = self._bodies[agent]
             b.px, b.py, b.pz, b.vx, b.vy, b.vz = state[0], state[1], state[2], state[3], state[4], state[5]
 

@@ -49,11 +49,11 @@ class FlyingPlant:
         self._current = self._hover
         self._pending: deque[tuple[int, Command]] = deque()
         keep = max(2, round(HISTORY_S / TICK_S))
-        self._history = np.zeros((keep, ROW))
+        self._history: list[list[float]] = [[]] * keep
         """Row k % keep: the state at tick k (k from committed - keep + 1 to committed)."""
-        self._history[0] = self._body.states()[0]
+        self._history[0] = self._body.states()[0].tolist()
         self._oldest = 0
-        self._ahead: FloatArray = np.zeros((0, ROW))
+        self._ahead: list[list[float]] = []
         """Predicted states of ticks committed + 1, ... (cleared by apply and commit)."""
         self._ahead_body: Bodies | None = None
         self._ahead_current = self._current
@@ -84,7 +84,7 @@ class FlyingPlant:
         self.applied += switched
         keep = len(self._history)
         first = self._body.tick - len(trace) + 1
-        for j, row in enumerate(trace):
+        for j, row in enumerate(trace.tolist()):
             self._history[(first + j) % keep] = row
         self._oldest = max(self._oldest, self._body.tick - keep + 1)
 
@@ -116,19 +116,19 @@ class FlyingPlant:
             if k < self._oldest:
                 raise ValueError(f"t_s: {t_s:.3f} s is older than the plant keeps "
                                  f"({self._oldest * TICK_S:.3f} s)")
-            return list(self._history[k % len(self._history)]), h
+            return self._history[k % len(self._history)], h
         ahead = k - committed - 1
         if self._ahead_body is None:
             self._ahead_body = self._body.copy()
             self._ahead_current = self._current
-            self._ahead = np.zeros((0, ROW))
+            self._ahead = []
         while ahead >= len(self._ahead):
             body = self._ahead_body
             pending = deque(item for item in self._pending if item[0] >= body.tick)
             trace, self._ahead_current, _ = _fly(body, max(k, body.tick + _CHUNK), pending,
                                                  self._ahead_current)
-            self._ahead = np.concatenate([self._ahead, trace])
-        return list(self._ahead[ahead]), h
+            self._ahead += trace.tolist()
+        return self._ahead[ahead], h
 
 
 def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current: Command
@@ -140,7 +140,8 @@ def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current
     while body.tick < target:
         while pending and pending[0][0] <= body.tick:
             current = pending.popleft()[1]
-            body.command([current[0]], np.array([current[1]]))
+            body.modes[0] = current[0]
+            body.setpoints[0] = current[1]
             switched += 1
         stop = min(target, pending[0][0]) if pending else target
         ticks = stop - body.tick

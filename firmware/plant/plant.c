@@ -322,8 +322,12 @@ static void tick(plant_body_t *b, const plant_disturbance_t *d, const plant_body
 }
 
 void plant_step(plant_body_t *bodies, uint32_t n, uint32_t ticks, const plant_disturbance_t *dist,
-                const double *src, uint32_t ns, double *trace)
+                const int32_t *modes, const double *setpoints, const double *src, uint32_t ns,
+                double *trace, double *out)
 {
+    if (modes != NULL && setpoints != NULL) {
+        plant_set(bodies, n, modes, setpoints);
+    }
     /* Tick-major so every body's wash sees the others at the same tick; each body's controller
      * state is swapped in for its tick and out after it. */
     for (uint32_t k = 0; k < ticks; k++) {
@@ -335,6 +339,9 @@ void plant_step(plant_body_t *bodies, uint32_t n, uint32_t ticks, const plant_di
         if (trace != NULL) {
             plant_get(bodies, n, &trace[(size_t)k * n * 16u]);
         }
+    }
+    if (out != NULL) {
+        plant_get(bodies, n, out);
     }
 }
 

@@ -55,11 +55,14 @@ uint32_t plant_ctl_state_size(void);
  * thrust), its controller initialised (controllerPidInit), its noise seeded. */
 void plant_init(plant_body_t *body, const double pos[3], uint64_t seed);
 
-/* Advance n bodies by ticks controller ticks each. src (ns x 3, may be NULL when ns = 0) are the
- * positions of other drones whose propeller wash acts on these bodies too; within the batch every
- * body washes every other. trace (ticks x n x 16, or NULL) receives plant_get after each tick. */
+/* Advance n bodies by ticks controller ticks each. modes and setpoints (n and n x 3), unless NULL,
+ * are first set as by plant_set. src (ns x 3, may be NULL when ns = 0) are the positions of other
+ * drones whose propeller wash acts on these bodies too; within the batch every body washes every
+ * other. trace (ticks x n x 16, or NULL) receives plant_get after each tick, out (n x 16, or NULL)
+ * after the last. */
 void plant_step(plant_body_t *bodies, uint32_t n, uint32_t ticks, const plant_disturbance_t *dist,
-                const double *src, uint32_t ns, double *trace);
+                const int32_t *modes, const double *setpoints, const double *src, uint32_t ns,
+                double *trace, double *out);
 
 /* out (n x 16): pos, vel, acc, quat (w x y z), omega of each body. */
 void plant_get(const plant_body_t *bodies, uint32_t n, double *out);
