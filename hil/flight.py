@@ -10,7 +10,8 @@ or after the bench time it was applied.
 
 :meth:`FlyingPlant.state` answers from the kept ticks (``HISTORY_S`` back), the committed state,
 or a prediction with the setpoints known so far (the body is copied and flown ahead, noise and
-all, so a prediction without a new setpoint is exactly what a commit will give). Between ticks the
+all: a prediction is exactly what a commit gives unless a setpoint arrives that takes effect
+before its end, so a commit adopts the prediction instead of flying the ticks again). Between ticks the
 state is extrapolated from the tick before (exact to a few micrometres within 1 ms).
 """
 
@@ -28,8 +29,6 @@ from hil.link import frames as lf
 from hil.plant import HISTORY_S, BodyState
 
 _EPS = 1e-9
-_CHUNK = 20
-"""Ticks predicted at once (the world asks up to a lockstep window ahead)."""
 Command = tuple[int, Vec3]
 """A plant setpoint: mode (emulator.flight HOVER, VELOCITY, VELOCITY_ZHOLD) and three values."""
 
@@ -54,7 +53,8 @@ class FlyingPlant:
         self._history[0] = self._body.states()[0].tolist()
         self._oldest = 0
         self._ahead: list[list[float]] = []
-        """Predicted states of ticks committed + 1, ... (cleared by apply and commit)."""
+        """Predicted states of ticks committed + 1, ..., ``_ahead_body.tick`` (dropped when a setpoint
+        arrives that takes effect before the prediction's last tick)."""
         self._ahead_body: Bodies | None = None
         self._ahead_current = self._current
         self.applied = 0
@@ -72,21 +72,34 @@ class FlyingPlant:
             raise ValueError(f"setpoint {setpoint.sp_seq}: non-finite components {setpoint.v}")
         k = max(self._engage_k, math.ceil(t_s / TICK_S - _EPS))
         self._pending.append((k, _command(setpoint)))
-        self._ahead_body = None
+        if self._ahead_body is not None and self._ahead_body.tick > k:
+            self._ahead_body = None  # the prediction flew past the tick this setpoint takes effect
+            self._ahead = []
 
     def commit(self, t_s: float) -> None:
         """Fix the trajectory up to ``t_s`` (the end of a lockstep window)."""
         target = math.floor(t_s / TICK_S + _EPS)
-        if self._body.tick >= target:
+        committed = self._body.tick
+        if committed >= target:
             return
-        self._ahead_body = None
-        trace, self._current, switched = _fly(self._body, target, self._pending, self._current)
-        self.applied += switched
+        predicted = self._ahead_body
+        if predicted is not None and predicted.tick <= target:
+            # The prediction is what this commit gives: fly it on to the target and adopt it.
+            self._predict(target)
+            rows, self._ahead = self._ahead, []
+            self._body, self._current, self._ahead_body = predicted, self._ahead_current, None
+            while self._pending and self._pending[0][0] < target:
+                self._pending.popleft()
+                self.applied += 1
+        else:
+            trace, self._current, switched = _fly(self._body, target, self._pending, self._current)
+            self.applied += switched
+            rows = trace.tolist()
+            self._ahead = self._ahead[target - committed:]
         keep = len(self._history)
-        first = self._body.tick - len(trace) + 1
-        for j, row in enumerate(trace.tolist()):
-            self._history[(first + j) % keep] = row
-        self._oldest = max(self._oldest, self._body.tick - keep + 1)
+        for j, row in enumerate(rows):
+            self._history[(committed + 1 + j) % keep] = row
+        self._oldest = max(self._oldest, target - keep + 1)
 
     def state(self, t_s: float) -> tuple[Vec3, Vec3]:
         """(position, velocity) at ``t_s``: from the kept ticks, the committed state, or predicted."""
@@ -117,18 +130,21 @@ class FlyingPlant:
                 raise ValueError(f"t_s: {t_s:.3f} s is older than the plant keeps "
                                  f"({self._oldest * TICK_S:.3f} s)")
             return self._history[k % len(self._history)], h
-        ahead = k - committed - 1
+        self._predict(k)
+        return self._ahead[k - committed - 1], h
+
+    def _predict(self, k: int) -> None:
+        """Extend the prediction (ticks committed + 1, ...) to tick ``k``, with the setpoints known."""
         if self._ahead_body is None:
             self._ahead_body = self._body.copy()
             self._ahead_current = self._current
             self._ahead = []
-        while ahead >= len(self._ahead):
-            body = self._ahead_body
+        body = self._ahead_body
+        if body.tick < k:
+            # The pending setpoints it has not switched to yet: the ones due from its tick on.
             pending = deque(item for item in self._pending if item[0] >= body.tick)
-            trace, self._ahead_current, _ = _fly(body, max(k, body.tick + _CHUNK), pending,
-                                                 self._ahead_current)
+            trace, self._ahead_current, _ = _fly(body, k, pending, self._ahead_current)
             self._ahead += trace.tolist()
-        return self._ahead[ahead], h
 
 
 def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current: Command

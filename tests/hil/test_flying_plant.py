@@ -69,3 +69,16 @@ def test_body_reports_tilt_rates_and_acceleration_while_accelerating() -> None:
     assert body.attitude[2] > 0.02  # pitched nose down (rotation about +y)
     level = _plant().body(0.0)
     assert level.attitude == (1.0, 0.0, 0.0, 0.0) and level.acc == (0.0, 0.0, 0.0)
+
+
+def test_a_setpoint_due_inside_a_prediction_replaces_it() -> None:
+    def flown(peek: bool) -> list[tuple[float, float, float]]:
+        plant = _plant()
+        plant.commit(0.5)
+        if peek:
+            plant.position(0.58)  # predicted without the setpoint below
+        plant.apply(0.52, _velocity(1, 0.5, 0.0, 1.0))
+        plant.commit(0.6)
+        return [plant.position(0.5 + k * 0.01) for k in range(11)]
+
+    assert flown(True) == flown(False)
