@@ -51,6 +51,7 @@
 #define DRAG_Z (10.311e-7 * ROTOR_SUM_HOVER)
 #define SUBSTEPS 2u /* physics steps per controller tick */
 
+
 /* -- Bitcraze's state: the objects' .data and .bss, renamed by plant.mk ------------------------ */
 extern char __start_cfctl_data[], __stop_cfctl_data[];
 extern char __start_cfctl_bss[], __stop_cfctl_bss[];
@@ -60,6 +61,7 @@ static control_t s_control __attribute__((section("cfctl_data"))) = {0};
 
 static uint8_t s_pristine[PLANT_CTL_STATE_MAX];
 static bool s_have_pristine;
+static double s_motor_alpha; /* 1 - exp(-h / MOTOR_TAU_S) over one physics step, set by plant_init */
 
 static uint32_t data_size(void) { return (uint32_t)(__stop_cfctl_data - __start_cfctl_data); }
 static uint32_t bss_size(void) { return (uint32_t)(__stop_cfctl_bss - __start_cfctl_bss); }
@@ -101,10 +103,12 @@ static double uniform(uint64_t s[2])
     return ((double)((s[1] + b) >> 11) + 0.5) * (1.0 / 9007199254740992.0);
 }
 
-static double gauss(uint64_t s[2])
+/* Two independent standard normal draws (Box-Muller). */
+static void gauss2(uint64_t s[2], double out[2])
 {
-    const double u = uniform(s), v = uniform(s);
-    return sqrt(-2.0 * log(u)) * cos(6.283185307179586 * v);
+    const double r = sqrt(-2.0 * log(uniform(s))), phi = 6.283185307179586 * uniform(s);
+    out[0] = r * cos(phi);
+    out[1] = r * sin(phi);
 }
 
 /* -- The body ---------------------------------------------------------------------------------- */
@@ -113,6 +117,7 @@ void plant_init(plant_body_t *body, const double pos[3], uint64_t seed)
     if (!s_have_pristine) {
         ctl_save(s_pristine);
         s_have_pristine = true;
+        s_motor_alpha = 1.0 - exp(-1.0 / (PLANT_TICK_HZ * SUBSTEPS * MOTOR_TAU_S));
     }
     memset(body, 0, sizeof *body);
     for (int a = 0; a < 3; a++) {
@@ -222,7 +227,7 @@ static double wash(const double p[3], const double src[3], const plant_disturban
 static void physics(plant_body_t *b, const uint16_t pwm[4], const double extra_force[3], const double torque_noise[3])
 {
     const double h = 1.0 / (PLANT_TICK_HZ * SUBSTEPS);
-    const double alpha = 1.0 - exp(-h / MOTOR_TAU_S);
+    const double alpha = s_motor_alpha;
     for (uint32_t s = 0; s < SUBSTEPS; s++) {
         double f[4];
         for (int m = 0; m < 4; m++) {
@@ -283,8 +288,12 @@ static void physics(plant_body_t *b, const uint16_t pwm[4], const double extra_f
     }
 }
 
-static void tick(plant_body_t *b, const plant_disturbance_t *d, const plant_body_t *batch, uint32_t n,
-                 const double *src, uint32_t ns)
+typedef struct {
+    double memory, kick_force, kick_torque;
+} wobble_step_t;
+
+static void tick(plant_body_t *b, const plant_disturbance_t *d, const wobble_step_t *wobble,
+                 const plant_body_t *batch, uint32_t n, const double *src, uint32_t ns)
 {
     setpoint_t sp;
     state_t st;
@@ -295,17 +304,19 @@ static void tick(plant_body_t *b, const plant_disturbance_t *d, const plant_body
     motors_thrust_pwm_t pwm;
     powerDistribution(&s_control, &uncapped);
     powerDistributionCap(&uncapped, &pwm);
-    /* Gauss-Markov wobble: memory a over one tick, innovation keeping the std stationary. */
-    const double a = d->wobble_tau_s > 0.0 ? exp(-1.0 / (PLANT_TICK_HZ * d->wobble_tau_s)) : 0.0;
-    const double kick = sqrt(1.0 - a * a);
+    /* Gauss-Markov wobble: memory over one tick, innovation keeping the std stationary. */
     double force[3], torque[3];
+    if (d->wobble_force_n > 0.0 || d->wobble_torque_nm > 0.0) {
+        double g[6];
+        gauss2(b->rng, &g[0]);
+        gauss2(b->rng, &g[2]);
+        gauss2(b->rng, &g[4]);
+        for (int k = 0; k < 3; k++) {
+            b->wobble[k] = wobble->memory * b->wobble[k] + wobble->kick_force * g[k];
+            b->wobble[3 + k] = wobble->memory * b->wobble[3 + k] + wobble->kick_torque * g[3 + k];
+        }
+    }
     for (int k = 0; k < 3; k++) {
-        if (d->wobble_force_n > 0.0) {
-            b->wobble[k] = a * b->wobble[k] + kick * d->wobble_force_n * gauss(b->rng);
-        }
-        if (d->wobble_torque_nm > 0.0) {
-            b->wobble[3 + k] = a * b->wobble[3 + k] + kick * d->wobble_torque_nm * gauss(b->rng);
-        }
         force[k] = b->wobble[k];
         torque[k] = b->wobble[3 + k];
     }
@@ -328,12 +339,15 @@ void plant_step(plant_body_t *bodies, uint32_t n, uint32_t ticks, const plant_di
     if (modes != NULL && setpoints != NULL) {
         plant_set(bodies, n, modes, setpoints);
     }
+    const double memory = dist->wobble_tau_s > 0.0 ? exp(-1.0 / (PLANT_TICK_HZ * dist->wobble_tau_s)) : 0.0;
+    const double kick = sqrt(1.0 - memory * memory);
+    const wobble_step_t wobble = {memory, kick * dist->wobble_force_n, kick * dist->wobble_torque_nm};
     /* Tick-major so every body's wash sees the others at the same tick; each body's controller
      * state is swapped in for its tick and out after it. */
     for (uint32_t k = 0; k < ticks; k++) {
         for (uint32_t i = 0; i < n; i++) {
             ctl_load(bodies[i].ctl);
-            tick(&bodies[i], dist, bodies, n, src, ns);
+            tick(&bodies[i], dist, &wobble, bodies, n, src, ns);
             ctl_save(bodies[i].ctl);
         }
         if (trace != NULL) {
