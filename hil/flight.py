@@ -29,6 +29,10 @@ from hil.link import frames as lf
 from hil.plant import HISTORY_S, BodyState
 
 _EPS = 1e-9
+_CHUNK = 10
+"""A prediction is flown to the next multiple of this many ticks (10 ms, the lockstep window the
+runner uses by default): one native call per window, and its end is where the next commit falls,
+so the commit adopts it."""
 Command = tuple[int, Vec3]
 """A plant setpoint: mode (emulator.flight HOVER, VELOCITY, VELOCITY_ZHOLD) and three values."""
 
@@ -130,7 +134,7 @@ class FlyingPlant:
                 raise ValueError(f"t_s: {t_s:.3f} s is older than the plant keeps "
                                  f"({self._oldest * TICK_S:.3f} s)")
             return self._history[k % len(self._history)], h
-        self._predict(k)
+        self._predict(-(-k // _CHUNK) * _CHUNK)
         return self._ahead[k - committed - 1], h
 
     def _predict(self, k: int) -> None:
