@@ -49,7 +49,8 @@
 #define ROTOR_SUM_HOVER 6200.0
 #define DRAG_XY (9.1785e-7 * ROTOR_SUM_HOVER)
 #define DRAG_Z (10.311e-7 * ROTOR_SUM_HOVER)
-#define SUBSTEPS 2u /* physics steps per controller tick */
+#define SUBSTEPS 1u /* physics steps per controller tick: semi-implicit Euler at 1 kHz (the rate loop's
+                       * closed-loop bandwidth is about 120 rad/s, so omega h ~ 0.12) */
 
 
 /* -- Bitcraze's state: the objects' .data and .bss, renamed by plant.mk ------------------------ */

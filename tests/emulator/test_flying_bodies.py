@@ -71,20 +71,15 @@ def test_first_tick_is_bitcraze_s_pid_with_its_default_gains() -> None:
     """Hand-derived from controller_pid.c, position_controller_pid.c and platform_defaults_cf2.h:
     at rest 0.1 m below its setpoint, z PID (kp 2, ki 0.5, 100 Hz) asks 0.2005 m/s, vz PID (kp 25,
     ki 15) 5.042575, thrust 36000 + 1000 x 5.042575 = 41042 (int) on every motor (legacy mixer),
-    i.e. 41042 / 65535 x THRUST_MAX 0.12 N each, through the 15 ms motor lag (2 substeps)."""
+    i.e. 41042 / 65535 x THRUST_MAX 0.12 N each, through the 15 ms motor lag over the 1 ms tick."""
     bodies = Bodies(np.array([[0.0, 0.0, 1.0]]), [0], QUIET)
     bodies.command([HOVER], np.array([[0.0, 0.0, 1.1]]))
     acc_z = _fly(bodies, 1)[0, 0, 8]
     hover = 0.027 * 9.81 / 4.0
     command = 41042 / 65535.0 * float(np.float32(0.12))  # THRUST_MAX is a C float
-    alpha = 1.0 - math.exp(-0.0005 / 0.015)
-    drag_z = 10.311e-7 * 6200.0  # Förster 2015 K_aero z at the hover rotor speed sum
-    motor, vz, acc = hover, 0.0, 0.0
-    for _ in range(2):
-        motor += (command - motor) * alpha
-        acc = (4.0 * motor - drag_z * vz) / 0.027 - 9.81
-        vz += acc * 0.0005
-    assert acc_z == pytest.approx(acc, rel=1e-9)
+    alpha = 1.0 - math.exp(-0.001 / 0.015)
+    motor = hover + (command - hover) * alpha  # at rest: no drag yet
+    assert acc_z == pytest.approx(4.0 * motor / 0.027 - 9.81, rel=1e-9)
 
 
 def test_bodies_do_not_share_controller_state() -> None:
