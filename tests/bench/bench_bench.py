@@ -2,7 +2,8 @@
 """Closed-loop bench throughput, run by ``make bench``: prints figures, asserts nothing about time.
 
 One run of ral_drift/with_ral (60 s of virtual time) through cf-sitl in lockstep, with recording,
-exactly as ``hil run`` does it. Reported from that one run (host time, time.perf_counter):
+exactly as ``hil run`` does it (with the scenario's plant, the flying one by default). Reported
+from that one run (host time, time.perf_counter):
 
 - real-time factor: virtual seconds per host second, DUT start, recording and budgets included;
   target >= 4x;
@@ -21,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from emulator.scenario import load_scenario
 from hil.budgets.evaluate import evaluate
 from hil.budgets.spec import load_budget_dir
 from hil.recording import Recording
@@ -40,7 +42,9 @@ def main() -> None:
         started = time.perf_counter()
         results = evaluate(Recording.open(result.path), load_budget_dir())
         judged = time.perf_counter() - started
-    print(f"ral_drift/with_ral through cf-sitl (lockstep, 10 ms windows, {size / 1e6:.1f} MB recorded):")
+    plant = load_scenario("ral_drift", "with_ral").plant
+    print(f"ral_drift/with_ral through cf-sitl ({plant} plant, lockstep, 10 ms windows, {size / 1e6:.1f} MB "
+          "recorded):")
     print(f"  real-time factor   {result.real_time_factor:6.1f}x   ({result.virtual_s:g} s virtual in "
           f"{result.host_s:.2f} s host; target >= {RTF_TARGET:g}x)")
     print(f"  recorder overhead  {overhead * 100:6.1f} %   ({result.recorder_s:.2f} s host in recorder "
