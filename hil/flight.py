@@ -23,16 +23,20 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from emulator.channel import Purpose, generator
 from emulator.flight import HOVER, ROW, TICK_S, VELOCITY, VELOCITY_ZHOLD, Bodies, Disturbance
+from emulator.scenario import Scenario
 from emulator.types import FloatArray, Vec3
 from hil.link import frames as lf
-from hil.plant import HISTORY_S, BodyState
+from hil.plant import HISTORY_S, Body, BodyState, Plant
 
 _EPS = 1e-9
 _CHUNK = 10
 """A prediction is flown to the next multiple of this many ticks (10 ms, the lockstep window the
 runner uses by default): one native call per window, and its end is where the next commit falls,
 so the commit adopts it."""
+_DUT_KEY = 0xD0
+"""Spawn key of the DUT body's seed under Purpose.SWARM (the world's swarm generator has none)."""
 Command = tuple[int, Vec3]
 """A plant setpoint: mode (emulator.flight HOVER, VELOCITY, VELOCITY_ZHOLD) and three values."""
 
@@ -151,6 +155,16 @@ class FlyingPlant:
             self._ahead += trace.tolist()
 
 
+def dut_body(scenario: Scenario, seed: int) -> Body:
+    """The DUT's body by the scenario's plant kind; the flying one's noise drawn from the run's seed
+    (a stream of its own: the swarm's generator with a key)."""
+    sc = scenario
+    if sc.plant == "ideal":
+        return Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s)
+    return FlyingPlant(sc.dut.start, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s,
+                       int(generator(seed, Purpose.SWARM, _DUT_KEY).integers(2**63)), sc.disturbance)
+
+
 def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current: Command
          ) -> tuple[FloatArray, Command, int]:
     """Fly ``body`` to tick ``target``, switching to each pending setpoint as it falls due (popped);
@@ -179,4 +193,4 @@ def _command(setpoint: lf.Setpoint) -> Command:
     return VELOCITY, v
 
 
-__all__ = ["FlyingPlant"]
+__all__ = ["FlyingPlant", "dut_body"]

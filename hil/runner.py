@@ -40,7 +40,6 @@ from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from emulator.channel import Purpose, generator
 from emulator.errors import FixtureError
 from emulator.fixture import fixture_path
 from emulator.neighbours import AgentEvent
@@ -58,11 +57,11 @@ from hil.budgets.spec import (
 from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
 from hil.dut.registry import live_kind
-from hil.flight import FlyingPlant
+from hil.flight import dut_body
 from hil.link import capacity
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
-from hil.plant import Body, Plant
+from hil.plant import Body
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import check_free, part_path
 from hil.recording.schema import RUN_COMPLETED
@@ -243,15 +242,6 @@ class _Recording:
         self.host_s += time.perf_counter() - started
 
 
-def _body(sc: Scenario, seed: int | None) -> Body:
-    """The DUT's body by the scenario's plant kind (its noise seeded from the run's seed)."""
-    if sc.plant == "ideal":
-        return Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s)
-    return FlyingPlant(sc.dut.start, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s,
-                       int(generator(sc.seed if seed is None else seed, Purpose.SWARM, 0xD0).integers(2**63)),
-                       sc.disturbance)
-
-
 def _ns(t_s: float) -> int:
     return max(0, round(t_s * 1e9))
 
@@ -265,7 +255,7 @@ class _Loop:
         self.rec = rec
         self.options = options
         sc = scenario
-        self.plant: Body = _body(sc, options.seed)
+        self.plant: Body = dut_body(sc, sc.seed if options.seed is None else options.seed)
         self.world = World(sc, seed=options.seed, dut_position=self.plant.position)
         self.lockstep = "lockstep" in dut.info.features
         self.scheduler = (LockstepScheduler(dut.link, dut.alive) if self.lockstep

@@ -12,8 +12,8 @@ import pytest
 
 from emulator.scenario import load_scenario
 from emulator.world import World
+from hil.flight import dut_body
 from hil.link import frames as lf
-from hil.plant import Plant
 from hil.recording import Recording
 
 GOLDEN = Path(__file__).resolve().parents[2] / "recordings" / "golden_afc_converge.mcap"
@@ -30,7 +30,7 @@ def test_golden_recording_regenerates_the_injected_frames() -> None:
     sc = load_scenario(prov["scenario"], variant)
     window = float(rec.metadata("bench")["window_s"])
     end_s = float(rec.metadata("trim")["end_s"])
-    plant = Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s)
+    plant = dut_body(sc, int(prov["seed"]))
     world = World(sc, seed=int(prov["seed"]), dut_position=plant.position)
 
     setpoints = defaultdict(list)
