@@ -8,8 +8,8 @@
  *   controller acts on its Kalman estimate; the estimator runs in cf-sitl, not here);
  * - battery compensation is ideal (CONFIG_ENABLE_THRUST_BAT_COMPENSATED: motors.c turns a PWM
  *   ratio into thrust = ratio * THRUST_MAX at any voltage, so the thrust is exactly that);
- * - drag is linear in the velocity with the hover rotor speed (Förster 2015 §5 identifies it
- *   proportional to the sum of rotor speeds times the velocity);
+ * - drag is linear in the velocity at the hover rotor speed (Förster 2015 identifies it as
+ *   proportional to the sum of the rotor speeds times the velocity);
  * - the ground is a floor at z = 0 that stops the body, level, until its thrust lifts it.
  */
 #include "plant.h"
@@ -30,7 +30,7 @@
 #define MASS_KG 0.027
 #define GRAVITY 9.81
 /* Inertia: Förster 2015, "System identification of the Crazyflie 2.0 nano quadrocopter", ETH
- * bachelor thesis, §2 (kg m^2). */
+ * Zurich bachelor thesis, chapter 2 "Inertia" (kg m^2). */
 #define IXX 1.395e-5
 #define IYY 1.436e-5
 #define IZZ 2.173e-5
@@ -40,13 +40,15 @@
  * THRUST2TORQUE 0.00699 m), the constants power_distribution_quadrotor.c mixes with. The C
  * macros themselves are used below so the plant follows the tree. */
 #define ARM_M ((double)ARM_LENGTH * 0.707106781)
-/* Motor lag: first-order, time constant assumed 15 ms (Förster 2015 §4 identifies the motor as a
- * first-order system; this value is an order-of-magnitude assumption, not a measurement here). */
+/* Motor lag: first-order, time constant 15 ms: an order-of-magnitude ASSUMPTION for the brushed
+ * 7 mm motors (Förster 2015 identifies the motors' transfer function; its value is not checked
+ * here). */
 #define MOTOR_TAU_S 0.015
-/* Linear drag: Förster 2015 §5, K_aero = diag(9.1785e-7, 9.1785e-7, 10.311e-7) kg/rad times the
- * sum of the four rotor speeds; at hover (about 1550 rad/s per rotor, Förster's thrust map at
- * 27 g) the sum is about 6200 rad/s. */
-#define ROTOR_SUM_HOVER 6200.0
+/* Linear drag: Förster 2015 (drag chapter), K_aero = diag(9.1785e-7, 9.1785e-7, 10.311e-7) kg/rad
+ * times the sum of the four rotor speeds. At hover that sum is about 7000 rad/s: Bitcraze's thrust
+ * investigation (wiki misc:investigations:thrust) measured 24.4 g of thrust at 15 924 rpm and
+ * 28.6 g at 17 174 rpm, so 27 g needs about 16 700 rpm, 1750 rad/s per rotor. */
+#define ROTOR_SUM_HOVER 7000.0
 #define DRAG_XY (9.1785e-7 * ROTOR_SUM_HOVER)
 #define DRAG_Z (10.311e-7 * ROTOR_SUM_HOVER)
 #define SUBSTEPS 1u /* physics steps per controller tick: semi-implicit Euler at 1 kHz (the rate loop's

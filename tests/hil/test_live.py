@@ -162,7 +162,9 @@ def test_a_live_run_streams_the_recordings_topics_schemas_times_and_bytes(tmp_pa
         pose = PoseInFrame.FromString(data)
         assert pose.frame_id == "world" and pose.timestamp.ToNanoseconds() == stamp
         x, y, z = pose.pose.position.x, pose.pose.position.y, pose.pose.position.z
-        assert abs(x - x0) < 0.3 and abs(y - y0) < 0.3 and 0.0 <= z <= altitude + 0.1, (x, y, z)  # taking off
+        # taking off: the flying plant's position step from the floor overshoots (Bitcraze's z loop
+        # winds up its integrators on the climb: about 0.2 m on 1.5 m)
+        assert abs(x - x0) < 0.3 and abs(y - y0) < 0.3 and 0.0 <= z <= 1.25 * altitude, (x, y, z)
 
     events = [Log.FromString(data) for _, data in viewer.messages[s.EVENTS]]
     assert any(e.name == "bench" and e.message.startswith("DUT sitl ") for e in events), events
