@@ -9,6 +9,9 @@
  * in and out, so any number of bodies fly side by side without touching each other). Copying the
  * struct copies the whole body, which is how the Python side predicts ahead without committing.
  *
+ * Not reentrant: the controller's state is swapped through one set of globals, so one thread at a
+ * time steps bodies (the bench's loop does; each process loads its own copy of the library).
+ *
  * Units SI, world frame x, y, z up; body frame x forward, y left, z up. The controller ticks at the
  * firmware's main-loop rate (1 kHz): attitude at 500 Hz, position at 100 Hz (stabilizer_types.h).
  */
