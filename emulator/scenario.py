@@ -18,7 +18,11 @@ missing with ``fc.missingDrone`` from that time, as the thesis's RAL experiment 
 DUT its body state for the IMU, PLANT_STATE of firmware/LINK_FRAMES.md §4).
 
 ``[neighbours]``: the :class:`emulator.neighbours.SwarmParams` fields (all optional, defaults of
-SwarmParams) - the emulated agents' dynamics.
+SwarmParams) - the emulated agents' dynamics (with the ideal plant: their velocity lag).
+
+``[swarm]``: ``plant`` ("flying", the default: every drone a Crazyflie rigid body flown by Bitcraze's
+controller, :mod:`emulator.flight`; "ideal": the first-order velocity tracker) and the
+:class:`emulator.flight.Disturbance` fields (all optional).
 
 ``[p2p]``: how emulated agents broadcast: ``policy`` "rate" (every ``1 / rate_hz`` s, each period
 drawn uniformly within +-``jitter_s``) or "thesis" (like the fork: try on every radio event,
@@ -61,6 +65,7 @@ from emulator.device import DeviceId, agent_name
 from emulator.errors import FixtureError
 from emulator.faults import FAULT_KINDS, AnchorPower, AnchorPowerKind, Faults, P2pLoss
 from emulator.fixture import check_keys, integer, number, read_fixture, text, vector
+from emulator.flight import PLANT_KINDS, Disturbance, PlantKind
 from emulator.formation import Formation, load_formation
 from emulator.neighbours import AgentEvent, EventKind, SwarmParams
 from emulator.propagation import MATERIALS, Obstacle
@@ -71,7 +76,7 @@ Positioning = Literal["uwb", "ideal"]
 P2pPolicy = Literal["rate", "thesis"]
 EVENT_KINDS = ("drift", "silent", "resume")
 _TOP_REQUIRED = ("name", "description", "seed", "duration_s", "anchors", "formation", "starts", "dut")
-_TOP_OPTIONAL = ("agents", "neighbours", "p2p", "channel", "clocks", "event", "variant", "obstacle")
+_TOP_OPTIONAL = ("agents", "neighbours", "swarm", "p2p", "channel", "clocks", "event", "variant", "obstacle")
 MAX_SEED = 2**63 - 1
 T = TypeVar("T")
 
@@ -131,6 +136,11 @@ class Scenario:
     faults: Faults = dataclasses.field(default_factory=Faults)
     obstacles: tuple[Obstacle, ...] = ()
     """``[[obstacle]]``: boxes of a named material in the cage (:func:`_obstacles`)."""
+    plant: PlantKind = "flying"
+    """How every drone's body moves: "flying" (Crazyflie rigid bodies flown by Bitcraze's controller,
+    emulator.flight) or "ideal" (the first-order velocity tracker, for fast unit tests)."""
+    disturbance: Disturbance = dataclasses.field(default_factory=Disturbance)
+    """The flying plant's seeded disturbances."""
 
     def agent_name(self, index: int) -> str:
         """Device name of formation agent ``index``."""
@@ -220,8 +230,9 @@ def _build(data: Mapping[str, Any], path: str, variant: str | None, names: tuple
     faults = dataclasses.replace(faults, clock_drift_ppm=_pinned_drifts(pinned, path, clocks, anchors,
                                                                         formation, present))
     obstacles = _obstacles(data.get("obstacle", []), path)
+    plant, disturbance = _plant(_table(data.get("swarm", {}), path, "swarm"), path)
     return Scenario(name, description, path, variant, names, seed, duration, anchors, formation, starts,
-                    present, dut, swarm, p2p, channel, clocks, events, faults, obstacles)
+                    present, dut, swarm, p2p, channel, clocks, events, faults, obstacles, plant, disturbance)
 
 
 def _load_named(loader: Any, value: object, path: str, where: str) -> Any:
@@ -343,6 +354,12 @@ def _present(value: object, path: str, formation: Formation, dut_index: int) -> 
 
 def _swarm(table: dict[str, Any], path: str) -> SwarmParams:
     return _numbers_dataclass(SwarmParams, table, path, "neighbours")
+
+
+def _plant(table: dict[str, Any], path: str) -> tuple[PlantKind, Disturbance]:
+    rest = dict(table)
+    plant = cast(PlantKind, _choice(rest.pop("plant", "flying"), path, "swarm.plant", PLANT_KINDS))
+    return plant, _numbers_dataclass(Disturbance, rest, path, "swarm")
 
 
 def _p2p(table: dict[str, Any], path: str) -> P2pSpec:

@@ -61,10 +61,11 @@ from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
 from hil.dut.configure import ENGAGE_PARAM, law_on_s
 from hil.dut.registry import live_kind
+from hil.flight import dut_body
 from hil.link import capacity
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
-from hil.plant import Body, BodySampler, BodyState, Plant
+from hil.plant import Body, BodySampler, BodyState
 from hil.recording import Recorder, Recording, RunClock
 from hil.recording.mcapfile import check_free, part_path
 from hil.recording.schema import RUN_COMPLETED
@@ -261,8 +262,7 @@ class _Loop:
         self.rec = rec
         self.options = options
         sc = scenario
-        self.plant: Body = Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d,
-                                 sc.swarm.engage_s)
+        self.plant: Body = dut_body(sc, sc.seed if options.seed is None else options.seed)
         self.world = World(sc, seed=options.seed, dut_position=self.plant.position,
                            dut_attitude=lambda t: self.plant.body(t).attitude)  # the antenna pattern's pose
         self.lockstep = "lockstep" in dut.info.features
