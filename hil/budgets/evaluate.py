@@ -197,10 +197,10 @@ def _formation_rmse(run: Run, budget: Budget, window: tuple[float, float]) -> m.
     return m.rmse(errors[_inside(t, window)])
 
 
-def _convergence_time(run: Run, budget: Budget, window: tuple[float, float]) -> m.Measurement:
+def _settling_time(run: Run, budget: Budget, window: tuple[float, float]) -> m.Measurement:
     t, errors = run.rse(budget.param("axes"))
     keep = _inside(t, window)
-    return m.convergence_time(t[keep], errors[keep], budget.param("threshold_m"), budget.param("hold_s"))
+    return m.settling_time(t[keep], errors[keep], budget.param("threshold_m"))
 
 
 RAL_STATUSES = (2, 3)
@@ -239,7 +239,7 @@ EXTRACTORS: Mapping[str, Extractor] = {
     "setpoint_gap_max_ms": _setpoint_gap,
     "position_rmse_m": _position_rmse,
     "formation_rmse_m": _formation_rmse,
-    "convergence_time_s": _convergence_time,
+    "settling_time_s": _settling_time,
     "ral_detection_time_s": _ral_detection,
     "position_recovery_time_s": _position_recovery,
 }

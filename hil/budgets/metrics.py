@@ -105,6 +105,24 @@ def convergence_time(t: FloatArray, errors: FloatArray, threshold: float,
     return Measurement(math.inf, int(t.size))
 
 
+def settling_time(t: FloatArray, errors: FloatArray, threshold: float) -> Measurement:
+    """First time from which the RMSE of the RSE over the rest of the window is at most ``threshold``
+    (s, in the time base of ``t``).
+
+    The RMS counterpart of :func:`convergence_time`: a drone whose positioning error is of the order of
+    the threshold (LPS: about 0.1 m RMSE) crosses it sample after sample for ever, so "every sample
+    below from then on" measures the noise, not the convergence; the thesis itself qualifies its
+    converged flight by an RMSE over the rest of the run. Never settling gives +inf.
+    """
+    if t.size == 0:
+        return _undefined(0, "no samples in the window")
+    tail_sq = np.cumsum((errors * errors)[::-1])[::-1] / np.arange(t.size, 0, -1)
+    within = np.flatnonzero(tail_sq <= threshold * threshold)
+    if within.size == 0:
+        return Measurement(math.inf, int(t.size))
+    return Measurement(float(t[within[0]]), int(t.size))
+
+
 def time_to_first(t: FloatArray, hit: npt.NDArray[np.bool_], start_s: float) -> Measurement:
     """Seconds from ``start_s`` to the first sample where ``hit`` holds; +inf if it never does (a
     definite failure, not a missing value)."""
@@ -191,6 +209,7 @@ __all__ = [
     "rate_ratio_error",
     "rmse",
     "rse",
+    "settling_time",
     "time_to_first",
     "tracking_errors",
     "tracking_rmse",

@@ -5,7 +5,7 @@ A budget file is an array of ``[[budget]]`` tables::
 
     [[budget]]
     name = "afc_converge.convergence_time"      # unique over all files
-    metric = "convergence_time_s"              # a key of METRICS
+    metric = "settling_time_s"                 # a key of METRICS
     limit = 12.0
     comparator = "<="                          # "<=" or ">="
     window = { from_s = 0.0, to_s = 50.0 }     # optional; or window = "after_convergence"
@@ -90,9 +90,9 @@ METRICS: Mapping[str, MetricSpec] = {
     "formation_rmse_m": MetricSpec(
         "m", "bench", 50, "RMSE of the DUT's true position against its target A p + b",
         params=_RSE_PARAMS, convergence_window=True),
-    "convergence_time_s": MetricSpec(
-        "s", "bench", 50, "first time the DUT's RSE is below threshold_m and stays below",
-        params=_RSE_PARAMS),
+    "settling_time_s": MetricSpec(
+        "s", "bench", 50, "first time from which the RMSE of the DUT's RSE over the rest of the window stays "
+                          "within threshold_m", params={"axes": "axes", "threshold_m": "positive"}),
     "ral_detection_time_s": MetricSpec(
         "s", "bench", 2, "from the window start to the first fc.spStatus sample of a RAL-inferred setpoint"),
     "position_recovery_time_s": MetricSpec(

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import pytest
 
+from hil.budgets import metrics as m
 from hil.budgets.evaluate import BudgetResult, Run, Verdict, evaluate, evaluate_one, record_results
 from hil.budgets.spec import METRICS, Budget, Window, load_budget_dir
 from hil.recording import Recorder, RunClock
@@ -83,7 +84,7 @@ def test_too_few_samples_is_inconclusive_never_pass_or_fail() -> None:
         assert r.reason
     reasons = _by_name(results)
     assert "31 samples, fewer than the 50 needed" in reasons["afc_converge.convergence_time"].reason
-    assert reasons["afc_converge.convergence_time"].value == pytest.approx(8.0)
+    assert reasons["afc_converge.convergence_time"].value == pytest.approx(5.0)  # still measured
 
 
 def test_results_carry_clock_domain_window_and_samples() -> None:
@@ -96,10 +97,16 @@ def test_results_carry_clock_domain_window_and_samples() -> None:
     assert "ral_drift.without_ral.rmse_after_drift" not in results
 
 
-def test_after_convergence_windows_start_where_the_dut_converged() -> None:
+def test_after_convergence_windows_start_where_the_dut_held_its_rse_below_the_threshold() -> None:
+    """rmse_after_convergence's window starts once the RSE stayed below 10 cm for its 2 s hold, not at
+    the settling time (the RMS criterion of convergence_time): from there the RMSE is within the limit
+    by construction, so the budget could never fail."""
+    run = Run(Recording.open(FIXTURES / "pass_afc_converge.mcap"))
+    t, errors = run.rse("xy")
+    held = m.convergence_time(t, errors, 0.10, hold_s=2.0).value
     results = _by_name(_results("pass_afc_converge"))
-    converged = results["afc_converge.convergence_time"].value
-    assert results["afc_converge.rmse_after_convergence"].window_s[0] == pytest.approx(converged)
+    assert results["afc_converge.rmse_after_convergence"].window_s[0] == pytest.approx(held)
+    assert held > results["afc_converge.convergence_time"].value
 
 
 def test_a_dut_that_never_converges_has_no_after_convergence_window() -> None:

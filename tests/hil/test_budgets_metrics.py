@@ -52,6 +52,20 @@ def test_convergence_time_is_the_start_of_the_last_entry_below_that_stays() -> N
     assert m.convergence_time(t, late_excursion, 0.10, hold_s=2.0).value == 4.0
 
 
+def test_settling_time_is_the_first_time_the_rest_of_the_run_is_within_the_threshold_as_an_rmse() -> None:
+    t = np.arange(10.0)
+    # a transient, then noise that crosses 0.10 m now and then: every-sample convergence only at the end
+    errors = np.array([0.5, 0.3, 0.12, 0.06, 0.11, 0.05, 0.12, 0.04, 0.11, 0.03])
+    assert m.convergence_time(t, errors, 0.10).value == 9.0
+    # RMSE of [0.12 .. 0.03] is 0.0890 <= 0.10; from 1 s on it is 0.1358
+    assert m.settling_time(t, errors, 0.10).value == 2.0
+    # an excursion late enough to pull the rest of the run above 0.10 m moves it on
+    late = errors.copy()
+    late[7:] = 0.3
+    assert m.settling_time(t, late, 0.10).value == math.inf
+    assert m.settling_time(t[:0], errors[:0], 0.10).samples == 0
+
+
 def test_never_converging_is_infinite_and_no_data_is_undefined() -> None:
     t = np.arange(5.0)
     assert m.convergence_time(t, np.full(5, 0.2), 0.10).value == math.inf

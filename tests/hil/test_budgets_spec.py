@@ -144,7 +144,7 @@ def test_a_broken_file_names_its_field(tmp_path: Path, text: str, field: str) ->
     ("{ gain = 1.0 }", "budget[0].params.gain"),
 ])
 def test_bad_metric_parameters_are_named(tmp_path: Path, params: str, field: str) -> None:
-    text = _replace('metric = "setpoint_gap_max_ms"', 'metric = "convergence_time_s"').replace(
+    text = _replace('metric = "setpoint_gap_max_ms"', 'metric = "formation_rmse_m"').replace(
         "window = { from_s = 3.0 }", f"params = {params}")
     with pytest.raises(FixtureError) as caught:
         load_budgets(_write(tmp_path, text))

@@ -40,7 +40,7 @@ LATENCIES_MS = (7, 3, 9, 4)
 
 BUDGET: dict[str, Any] = {
     "name": "follower_converges",
-    "metric": "convergence_time_s",
+    "metric": "settling_time_s",
     "value": 7.5,
     "limit": 8.0,
     "comparator": "<=",
