@@ -31,7 +31,8 @@ def test_golden_recording_regenerates_the_injected_frames() -> None:
     window = float(rec.metadata("bench")["window_s"])
     end_s = float(rec.metadata("trim")["end_s"])
     plant = dut_body(sc, int(prov["seed"]))
-    world = World(sc, seed=int(prov["seed"]), dut_position=plant.position)
+    world = World(sc, seed=int(prov["seed"]), dut_position=plant.position,
+                  dut_attitude=lambda t: plant.body(t).attitude)
 
     setpoints = defaultdict(list)
     for row in rec.setpoints():
