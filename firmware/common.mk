@@ -4,6 +4,9 @@
 APT_PACKAGES += gcc make clang libclang-rt-14-dev gcc-arm-none-eabi libnewlib-arm-none-eabi
 
 FW_BUILD := $(BUILD)/fw
+# The flying plant's library (firmware/plant/plant.mk): every rule that runs the emulated world
+# needs it (its drones fly), so it is named here, before the per-part makefiles read their rules.
+FW_PLANT_LIB := $(FW_BUILD)/plant/libcfplant.so
 HOST_CC  ?= gcc
 FUZZ_CC  ?= clang
 ARM_CC   ?= arm-none-eabi-gcc

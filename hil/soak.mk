@@ -10,6 +10,6 @@ SOAK_SECONDS ?= 3600
 
 .PHONY: soak
 
-soak: setup $(SITL_OUT)/cf-sitl cffirmware
+soak: setup $(SITL_OUT)/cf-sitl $(FW_PLANT_LIB) cffirmware
 	@SOAK_SECONDS=$(SOAK_SECONDS) CFLIB_EXAMPLES_LONG=1 $(PY) -m pytest tests/sitl/test_sitl_soak.py \
 	  tests/sitl/test_sitl_cflib_examples.py -q $(PYTEST_ARGS)

@@ -34,7 +34,7 @@ PIL_RUN     := $(PY) -m hil.pil.run --elf $(PIL_ELF) --shift $(PIL_ICOUNT_SHIFT)
                --timeout $(PIL_TIMEOUT_S) --budgets $(PIL_BUDGETS) --core-lib $(FC_CORE_ARM_LIB) \
                --core-state $(FC_CORE_ARM_STATE) --size $(ARM_SIZE)
 
-$(PIL_INPUTS): $(PIL_GEN_DEPS) | $(VENV_STAMP)
+$(PIL_INPUTS): $(PIL_GEN_DEPS) | $(VENV_STAMP) $(FW_PLANT_LIB)
 	@mkdir -p $(@D)
 	$(PY) -m hil.pil.inputs $@
 

@@ -18,7 +18,7 @@
 
 PLANT_DIR := firmware/plant
 PLANT_OUT := $(FW_BUILD)/plant
-PLANT_LIB := $(PLANT_OUT)/libcfplant.so
+PLANT_LIB := $(FW_PLANT_LIB)
 PLANT_AUTOCONF := $(PLANT_OUT)/include/autoconf.h
 PLANT_CF_SRCS := src/modules/src/controller/controller_pid.c \
                  src/modules/src/controller/position_controller_pid.c \

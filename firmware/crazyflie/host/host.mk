@@ -69,7 +69,7 @@ FW_TEST_TARGETS += crazyflie-host-test
 
 .PHONY: crazyflie-host-test
 
-crazyflie-host-test: $(FW_CFH_BINS) $(FW_CFH_DIR)/loco_host_check.py | $(VENV_STAMP)
+crazyflie-host-test: $(FW_CFH_BINS) $(FW_CFH_DIR)/loco_host_check.py | $(VENV_STAMP) $(FW_PLANT_LIB)
 	@set -e; for bin in $(FW_CFH_BINS); do \
 	  $(PY) $(FW_CFH_DIR)/loco_host_check.py --binary $$bin --work $$(dirname $$bin)/run; done
 
