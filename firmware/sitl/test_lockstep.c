@@ -484,13 +484,17 @@ static void test_plant_state(void)
   CHECK(s.drone.start_z == 0.0f && !s.drone.kalman.quad_is_flying);
   send_plant(0, 400, 23170, 23170); /* at 10 ms, 0.4 m up, rolled 90 degrees */
   send_advance(20000);
-  CHECK(s.drone.kalman.quad_is_flying && s.drone.imu.synth.body.pos[2] == 0.4f);
+  /* the default rule: airborne, but the specific force lies on body y, not z: not flying */
+  CHECK(!s.drone.kalman.quad_is_flying && s.drone.imu.synth.body.pos[2] == 0.4f);
   CHECK(s.drone.kalman.acc_latest.y > 0.5f); /* gravity's reaction on body y, through the low-pass */
-  set_param_u8("sitl", "flying", 0);
+  set_param_u8("sitl", "flying", 1); /* the firmware's rule: airborne is enough */
   send_advance(21000);
+  CHECK(s.drone.kalman.quad_is_flying);
+  set_param_u8("sitl", "flying", 0);
+  send_advance(22000);
   CHECK(!s.drone.kalman.quad_is_flying);
   send_plant(0, 400, 0, 0);
-  send_advance(22000);
+  send_advance(23000);
   CHECK_EQ(s.drone.n.plant_refused, 1);
   CHECK_EQ(s.drone.imu.synth.bodies, 2);
 }
