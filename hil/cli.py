@@ -39,10 +39,10 @@ from hil.recording.recover import NothingRecoveredError, recover
 from hil.recording.trim import trim
 from hil.report.build import build_report
 from hil.runner import (
-    LOG_BLOCKS,
     SCENARIO_DIR,
     WINDOW_S,
     RunOptions,
+    bench_log_blocks,
     judged_runs,
     prepare,
     recording_name,
@@ -324,7 +324,8 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 def _cmd_linkbudget(args: argparse.Namespace) -> int:
     """The need of each variant per link, in link-frame versions 2 and 3, against each link's capacity."""
-    log_hz = sum(1000.0 / period for period, _ in LOG_BLOCKS.values())
+    log_hz = {lockstep: sum(1000.0 / period for period, _ in bench_log_blocks(lockstep).values())
+              for lockstep in (True, False)}
     links: dict[str, tuple[capacity.Link, bool]] = {}
     for kind in KINDS:
         if isinstance(kind, LiveKind):
@@ -338,11 +339,13 @@ def _cmd_linkbudget(args: argparse.Namespace) -> int:
         n, p2p_hz = len(sc.anchors.anchors), capacity.dut_tx_hz(sc)
         print(f"{sc.name}{f' ({variant})' if variant else ''}: {n} anchors, {len(sc.emulated)} emulated "
               f"neighbours' P2P at {p2p_hz:g} Hz, "
-              f"DUT mode {sc.dut.mode}; {log_hz:g} log samples/s; packets and payload bytes per second")
+              f"DUT mode {sc.dut.mode}; {log_hz[True]:g} log samples/s in lockstep, "
+              f"{log_hz[False]:g} in real time; packets and payload bytes per second")
         print(head)
         for link, lockstep in links.values():
             for version in (2, 3):
-                need = capacity.needed(sc, link, WINDOW_S if lockstep else None, log_hz, p2p_hz, version)
+                need = capacity.needed(sc, link, WINDOW_S if lockstep else None, log_hz[lockstep], p2p_hz,
+                                       version)
                 fits = {None: "not judged", True: "yes", False: "NO"}[need.fits]
                 have = "-" if link.capacity is None else f"{link.capacity:.0f}"
                 print(f"{link.name:<8} {'lockstep' if lockstep else 'real time':<9} {f'v{version}':<6} "

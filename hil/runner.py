@@ -85,6 +85,18 @@ LOG_BLOCKS: LogBlocks = {
 }
 """Log blocks: (period ms, variables); each fits one CRTP log packet, variables judged together
 share a block. The rates are 500 ms statsCnt averages, so 100 ms samples them finely enough."""
+REALTIME_STATE_PERIOD_MS = 20
+"""The state block's period on a real-time link (50 Hz instead of 100): there every packet counts
+against the link (a Crazyradio carries about 500/s, hil/link/capacity.py), and 50 Hz still gives
+the budgets hundreds of samples."""
+
+
+def bench_log_blocks(lockstep: bool) -> LogBlocks:
+    """LOG_BLOCKS as the bench starts them: in lockstep as they are, in real time with the state
+    block at REALTIME_STATE_PERIOD_MS."""
+    if lockstep:
+        return LOG_BLOCKS
+    return {**LOG_BLOCKS, "state": (REALTIME_STATE_PERIOD_MS, LOG_BLOCKS["state"][1])}
 
 
 @dataclass(frozen=True)
@@ -196,12 +208,13 @@ def recording_path(scenario: str, variant: str | None, options: RunOptions) -> P
     return path
 
 
-def _log_blocks(options: RunOptions) -> LogBlocks:
-    """LOG_BLOCKS and the options' extra blocks (a name may not be used twice)."""
+def _log_blocks(options: RunOptions, lockstep: bool) -> LogBlocks:
+    """The bench's log blocks (:func:`bench_log_blocks`) and the options' extra blocks (a name may not
+    be used twice)."""
     clash = sorted(set(LOG_BLOCKS) & set(options.extra_log_blocks))
     if clash:
         raise ValueError(f"extra log block {', '.join(clash)}: the bench's own block has that name")
-    return {**LOG_BLOCKS, **options.extra_log_blocks}
+    return {**bench_log_blocks(lockstep), **options.extra_log_blocks}
 
 
 def _with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
@@ -286,7 +299,7 @@ class _Loop:
     # -- set-up ------------------------------------------------------------------------------------
     def configure(self, blob: bytes) -> None:
         """Configure the DUT for the scenario through the scheduler; record what was done."""
-        blocks = _log_blocks(self.options)
+        blocks = _log_blocks(self.options, self.lockstep)
         done = self.dut.configure(self.scheduler, self.scenario, blob, blocks, self._on_log)
         for note in done.notes:
             self.notes.append(note)
@@ -491,10 +504,10 @@ def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResu
     scenario, budgets, blob = prepare(name, variant, options.budget_dir, options.seed)
     scenario = _with_duration(scenario, options.duration_s)
     kind = live_kind(options.dut)
-    blocks = _log_blocks(options)
     seed = scenario.seed if options.seed is None else options.seed
     dut_tx_hz = scenario.p2p.rate_hz if scenario.p2p.policy == "rate" else capacity.THESIS_P2P_HZ
     lockstep = "lockstep" in kind.features
+    blocks = _log_blocks(options, lockstep)
     log_hz = sum(1000.0 / period for period, _ in blocks.values())
     need = capacity.needed(scenario, kind.link, options.window_s if lockstep else None, log_hz, dut_tx_hz)
     capacity.check(need)

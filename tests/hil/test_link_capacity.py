@@ -13,9 +13,11 @@ from emulator.scenario import P2pSpec, load_scenario
 from hil.cli import main
 from hil.dut.registry import live_kind
 from hil.link import capacity as lc
-from hil.runner import LOG_BLOCKS
+from hil.runner import LOG_BLOCKS, bench_log_blocks
 
 LOG_HZ = sum(1000.0 / period for period, _ in LOG_BLOCKS.values())
+REALTIME_LOG_HZ = sum(1000.0 / period for period, _ in bench_log_blocks(lockstep=False).values())
+"""What the bench logs on a real-time link (the state block at 50 Hz)."""
 
 
 @pytest.mark.parametrize(("anchors", "packets"), [(4, 2), (6, 3), (8, 3), (9, 4)])
@@ -82,8 +84,8 @@ def test_version_3_cost_is_measured_on_the_scenarios_frames(anchors: str, low: f
 def test_the_hw_variants_fit_the_radio_only_with_version_3(name: str, variant: str) -> None:
     sc = load_scenario(name, variant)
     link = live_kind("radio://0/80/2M").link
-    assert lc.needed(sc, link, None, LOG_HZ, lc.dut_tx_hz(sc), version=2).fits is False
-    need = lc.needed(sc, link, None, LOG_HZ, lc.dut_tx_hz(sc))
+    assert lc.needed(sc, link, None, REALTIME_LOG_HZ, lc.dut_tx_hz(sc), version=2).fits is False
+    need = lc.needed(sc, link, None, REALTIME_LOG_HZ, lc.dut_tx_hz(sc))
     assert need.version == 3 and need.fits is True
     lc.check(need)
 

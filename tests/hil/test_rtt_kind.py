@@ -13,7 +13,7 @@ from hil.dut.base import DutError, DutSetup
 from hil.dut.registry import live_kind
 from hil.dut.rtt_dut import RttDut, RttSpec
 from hil.link import capacity as lc
-from hil.runner import LOG_BLOCKS
+from hil.runner import bench_log_blocks
 
 ROOT = Path(__file__).resolve().parents[2]
 SPEC = "rtt://127.0.0.1:9090?cflib=radio://0/80/2M/E7E7E7E726"
@@ -46,7 +46,7 @@ def _scenarios() -> list[tuple[str, str | None]]:
 def test_every_shipped_scenario_fits_the_debug_link() -> None:
     """The runner's need (real time: no ADVANCE or ACK; the bench's log blocks; the DUT's own P2P
     TX rate) against the RTT link's capacity, for every scenario and variant."""
-    log_hz = sum(1000.0 / period for period, _ in LOG_BLOCKS.values())
+    log_hz = sum(1000.0 / period for period, _ in bench_log_blocks(lockstep=False).values())
     misfits = []
     for name, variant in _scenarios():
         sc = load_scenario(name, variant)

@@ -89,20 +89,26 @@ def test_realtime_scheduler_sends_on_the_wall_clock_and_measures_its_jitter(sitl
     assert final.ack.frames == scheduler._sent > 300
 
 
+def spy_sends(dut: Dut, monkeypatch: pytest.MonkeyPatch) -> list[lf.Down]:
+    """Every message the bench sends ``dut`` from now on, in order (they still go to it)."""
+    sent: list[lf.Down] = []
+    send = dut.link.send
+
+    def spy(msg: lf.Down) -> None:
+        sent.append(msg)
+        send(msg)
+
+    monkeypatch.setattr(dut.link, "send", spy)
+    return sent
+
+
 def test_body_states_go_to_a_dut_that_takes_them(sitl_dut: Dut, monkeypatch: pytest.MonkeyPatch) -> None:
     """cf-sitl announces PLANT_STATE: each window's body states go before its ADVANCE, timed from the
     window base, and cf-sitl takes them without an error; a DUT that does not announce it gets none."""
     scheduler = LockstepScheduler(sitl_dut.link, sitl_dut.alive)
     scheduler.start()
     assert scheduler.plant_state
-    sent: list[lf.Down] = []
-    send = sitl_dut.link.send
-
-    def spy(msg: lf.Down) -> None:
-        sent.append(msg)
-        send(msg)
-
-    monkeypatch.setattr(sitl_dut.link, "send", spy)
+    sent = spy_sends(sitl_dut, monkeypatch)
     level = (1.0, 0.0, 0.0, 0.0)
     for k in range(1, 11):
         t0 = (k - 1) * WINDOW_S
@@ -126,14 +132,7 @@ def test_realtime_body_states_carry_no_window_offset(sitl_dut: Dut, monkeypatch:
     scheduler.start()
     assert scheduler.plant_state
     scheduler._mono0 -= 20.0  # the run started 20 s ago: nothing to wait for
-    sent: list[lf.Down] = []
-    send = sitl_dut.link.send
-
-    def spy(msg: lf.Down) -> None:
-        sent.append(msg)
-        send(msg)
-
-    monkeypatch.setattr(sitl_dut.link, "send", spy)
+    sent = spy_sends(sitl_dut, monkeypatch)
     body = BodyState(20.0, (0.0, 0.0, 0.5), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), (1.0, 0.0, 0.0, 0.0),
                      (0.0, 0.0, 0.0))
     scheduler.window(20.0, [], bodies=[body])

@@ -39,6 +39,7 @@ WINDOW_US = 10_000
 WINDOWS = 200
 TDOA3_PER_WINDOW = 2
 TYPES = {
+    "fc.spStatus": "uint8_t",
     **{name: "uint32_t" for name in ("fc.lawRuns", "fc.p2pRx", "fc.latCount", "fc.latP99")},
     **{name: "float" for name in ("fc.controlRate", "fc.P2PRate", "fc.rxRate", "stateEstimate.x",
                                   "stateEstimate.y", "stateEstimate.z")},
