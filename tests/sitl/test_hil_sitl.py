@@ -178,9 +178,9 @@ def test_cf_sitl_ends_when_hil_sitl_is_killed(sitl_binary: Path) -> None:
 @pytest.mark.skipif(not LONG, reason="flies a 7.3 s figure 8: runs with CFLIB_EXAMPLES_LONG=1 (make soak)")
 def test_the_high_level_examples_flight_flies_bitcrazes_figure_8(hil_sitl: Standalone,
                                                                  tmp_path: Path) -> None:
-    """autonomous_sequence_high_level.py's own upload_trajectory and run_sequence (everything but
-    its reset_estimator, which cf-sitl's EKF does not satisfy yet: docs/crtp_cflib.md §11): the
-    body flies the figure 8 where Bitcraze's planner puts it."""
+    """autonomous_sequence_high_level.py's own upload_trajectory and run_sequence (the whole example,
+    reset_estimator included, runs in test_sitl_cflib_examples.py): the body flies the figure 8 where
+    Bitcraze's planner puts it, which the example itself cannot check."""
     script = EXAMPLES / "autonomy" / "autonomous_sequence_high_level.py"
     example = runpy.run_path(str(script), run_name="example")  # its functions, not its __main__
     figure8 = example["figure8"]

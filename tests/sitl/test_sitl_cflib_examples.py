@@ -10,13 +10,12 @@ The motion examples must move the DUT's body, as the bench sees it: its path len
 bench's commander (Bitcraze's planner for the high-level ones).
 
 The motion examples also run against cf-sitl alone, where they move its own standalone body
-(:func:`test_motion_example_moves_cf_sitls_own_body`).
+(:func:`test_motion_example_moves_cf_sitls_own_body`), but for the two that wait on cflib's
+reset_estimator: nothing positions cf-sitl alone.
 
 Cost: the short examples run in ``make test`` (about 30 s in all). The motion examples sleep
 through their flight plans and run only with ``CFLIB_EXAMPLES_LONG=1`` in the environment (a long
-target's switch, like ``SOAK_SECONDS``): about 8 min together, 5 of them the two examples that do
-not pass against hil sitl yet waiting for their timeouts (``fails``: strict xfails,
-docs/crtp_cflib.md §11).
+target's switch, like ``SOAK_SECONDS``): a few minutes together (docs/crtp_cflib.md §11).
 ``logging/basiclog_sync.py`` is run and checked sample by sample in test_sitl_cflib_example.py.
 """
 
@@ -47,12 +46,9 @@ class Example:
     flies_m: float = 0.0  # the least path length the body must have flown (motion examples)
     rises_m: float = 0.0  # the least height the body must have reached (motion examples)
     long: bool = False
-    fails: str = ""       # why it does not pass yet (a strict xfail: it must fail for that reason)
+    positioned: bool = False  # waits on cflib's reset_estimator: needs a positioning system (hil sitl)
 
 
-ESTIMATOR = ("cflib's reset_estimator waits for kalman.varPX/PY/PZ to vary by less than 0.001 over 10 "
-             "samples 0.5 s apart; fed by the world's anchors, cf-sitl's EKF varies by 0.0007-0.0095 "
-             "(varPZ 0.0017-0.0095): it waits for ever (docs/crtp_cflib.md §11)")
 RUN = [
     Example("logging/basiclog.py", 60, "pm.vbat: 3.699"),  # 3.7 V fetched as FP16 (3.69922)
     Example("parameters/basicparam.py", 60, "Read back: pid_attitude.pitch_kd=0.1234"),
@@ -65,10 +61,10 @@ RUN = [
             long=True),
     # takeoff to 1 m, the figure 8 (relative), landing: over 5 m
     Example("autonomy/autonomous_sequence_high_level.py", 120, "The sequence is 7.3 seconds long",
-            flies_m=5.0, rises_m=0.9, long=True, fails=ESTIMATOR),
+            flies_m=5.0, rises_m=0.9, long=True, positioned=True),
     # take-off to 0.4 m, then a 1 m square at 1.2 m: over 6 m
     Example("autonomy/autonomous_sequence.py", 180, "Setting position (0.0, 0.0, 0.0, 0)", flies_m=6.0,
-            rises_m=1.1, long=True, fails=ESTIMATOR),
+            rises_m=1.1, long=True, positioned=True),
 ]
 
 SKIP = {
@@ -91,13 +87,6 @@ def test_every_example_is_run_or_skipped_with_a_reason() -> None:
     assert not {e.path for e in RUN} & set(SKIP)
 
 
-def _param(e: Example) -> object:
-    """``e`` as a test case: a strict xfail (it must time out) when it ``fails``."""
-    timeout = subprocess.TimeoutExpired
-    marks = [pytest.mark.xfail(strict=True, reason=e.fails, raises=timeout)] if e.fails else []
-    return pytest.param(e, id=e.path, marks=marks)
-
-
 def run_example(example: Example, uri: str, cwd: Path) -> None:
     """Runs ``example`` unmodified against ``uri``: exit 0, its line printed, no traceback."""
     env = {**os.environ, "CFLIB_URI": uri}
@@ -109,7 +98,7 @@ def run_example(example: Example, uri: str, cwd: Path) -> None:
     assert "Traceback" not in output, output[-3000:]
 
 
-@pytest.mark.parametrize("example", [_param(e) for e in RUN])
+@pytest.mark.parametrize("example", RUN, ids=lambda e: e.path)
 def test_example_runs_unmodified(example: Example, hil_sitl: Standalone, tmp_path: Path) -> None:
     if example.long and not LONG:
         pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
@@ -133,12 +122,14 @@ def body_flown(uri: str, cache: Path) -> dict[str, float]:
     return {name: float(value) for name, value in data.items()}
 
 
-@pytest.mark.parametrize("example", [e for e in RUN if e.flies_m > 0], ids=lambda e: e.path)
+@pytest.mark.parametrize("example", [e for e in RUN if e.flies_m > 0 and not e.positioned],
+                         ids=lambda e: e.path)
 def test_motion_example_moves_cf_sitls_own_body(example: Example, sitl: Sitl, tmp_path: Path) -> None:
     """cf-sitl alone (no bench): the motion examples move its standalone body (firmware/sitl/commander.h);
     after the example has gone, a second client reads ``sitl.bodyDist`` (the path length the body
-    flew; it keeps its state when its client leaves) and ``sitl.bodyCmds``. (Its EKF, fed nothing,
-    keeps its variances still: reset_estimator passes here.)"""
+    flew; it keeps its state when its client leaves) and ``sitl.bodyCmds``. Bitcraze's Kalman filter,
+    fed nothing here, does not settle, as on a Crazyflie without a positioning system: the examples
+    that wait on cflib's reset_estimator (``positioned``) run against ``hil sitl`` only."""
     if not LONG:
         pytest.skip("sleeps through a flight plan: runs with CFLIB_EXAMPLES_LONG=1")
     run_example(example, sitl.uri, tmp_path)
