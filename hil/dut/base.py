@@ -34,6 +34,30 @@ LogBlocks = Mapping[str, tuple[int, tuple[str, ...]]]
 """Log blocks by name: (period ms, variables)."""
 
 
+class ClosedOnExit:
+    """``with`` brings the object up (:meth:`bring_up`) and closes it on the way out, and also when
+    bringing it up failed half way, so that nothing it started is left behind. :meth:`close` must
+    be idempotent and cope with a half-started object."""
+
+    def bring_up(self) -> None:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self) -> Self:
+        try:
+            self.bring_up()
+        except BaseException:
+            self.close()
+            raise
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        self.close()
+
+
 @dataclass(frozen=True)
 class DutInfo:
     """What a DUT is (provenance) and what it can do."""

@@ -11,8 +11,7 @@ import math
 import threading
 from collections.abc import Sequence
 from pathlib import Path
-from types import TracebackType
-from typing import Any, Self
+from typing import Any
 
 import cflib.crtp
 from cflib.crazyflie import Crazyflie
@@ -22,6 +21,7 @@ from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 from emulator.scenario import Scenario
 from hil.dut import configure
 from hil.dut.base import (
+    ClosedOnExit,
     Configuration,
     DutError,
     DutInfo,
@@ -39,7 +39,7 @@ FIRMWARE_PARAMS = ("firmware.revision0", "firmware.revision1", "firmware.modifie
 """The stock Crazyflie firmware's build id params."""
 
 
-class CflibDut:
+class CflibDut(ClosedOnExit):
     """A :class:`~hil.dut.base.Dut` reached through cflib: the kinds named by a cflib URI (and
     cf-sitl, :class:`~hil.dut.sitl.SitlDut`). Use as a context manager: entering connects."""
 
@@ -57,18 +57,10 @@ class CflibDut:
         """The factory of the cflib URI kinds: the spec is the URI."""
         return cls(kind, spec, setup.cache_dir)
 
-    def __enter__(self) -> Self:
-        try:
-            self.start()
-            self.connect()
-        except BaseException:
-            self.close()
-            raise
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        self.close()
+    def bring_up(self) -> None:
+        """Start the DUT, then connect (ClosedOnExit)."""
+        self.start()
+        self.connect()
 
     def start(self) -> None:
         """Bring the DUT up before connecting (nothing to do for an external one)."""

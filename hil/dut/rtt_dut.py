@@ -15,13 +15,12 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
-from typing import Self
 from urllib.parse import parse_qs, urlsplit
 
 from emulator.scenario import Scenario
 from hil.dut import configure
 from hil.dut.base import (
+    ClosedOnExit,
     Configuration,
     DutError,
     DutInfo,
@@ -58,7 +57,7 @@ class RttSpec:
         return cls(parts.hostname, port, cflib_uri)
 
 
-class RttDut:
+class RttDut(ClosedOnExit):
     """A :class:`~hil.dut.base.Dut`: a Crazyflie reached through cflib (params, log blocks) and
     OpenOCD's RTT server (link frames). Use as a context manager: entering connects both."""
 
@@ -74,18 +73,10 @@ class RttDut:
         """The factory of the ``rtt`` kind."""
         return cls(kind, spec, RttSpec.parse(spec), setup.cache_dir)
 
-    def __enter__(self) -> Self:
-        try:
-            self._cflib.connect()
-            self._link = self._connect_rtt()
-        except BaseException:
-            self.close()
-            raise
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        self.close()
+    def bring_up(self) -> None:
+        """Connect cflib, then the RTT server (ClosedOnExit)."""
+        self._cflib.connect()
+        self._link = self._connect_rtt()
 
     def _connect_rtt(self) -> RttLink:
         try:

@@ -31,13 +31,12 @@ import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from types import TracebackType
-from typing import IO, Self
+from typing import IO
 
 from emulator.scenario import Scenario, load_scenario
 from emulator.types import Vec3
 from emulator.world import World
-from hil.dut.base import DutError, DutLinkLostError
+from hil.dut.base import ClosedOnExit, DutError, DutLinkLostError
 from hil.dut.sitl import build_sitl, check_binary, launch, stderr_text
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
@@ -76,7 +75,7 @@ def ground_start(scenario: Scenario) -> Vec3:
     return (float(x), float(y), 0.0)
 
 
-class Standalone:
+class Standalone(ClosedOnExit):
     """cf-sitl, the proxy, the world and the plant of one ``hil sitl``. Entering starts cf-sitl and
     the proxy and says HELLO; :meth:`run` runs the loop until :meth:`stop`, the duration, or a
     dead cf-sitl; leaving stops everything."""
@@ -114,19 +113,8 @@ class Standalone:
         self.scheduler: RealtimeScheduler | None = None
 
     # -- life cycle ----------------------------------------------------------------------------------
-    def __enter__(self) -> Self:
-        try:
-            self.start()
-        except BaseException:
-            self.close()
-            raise
-        return self
-
-    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
-                 tb: TracebackType | None) -> None:
-        self.close()
-
-    def start(self) -> None:
+    def bring_up(self) -> None:
+        """cf-sitl, the proxy and the bench's session (ClosedOnExit)."""
         opts = self.options
         binary = build_sitl() if opts.sitl_binary is None else check_binary(opts.sitl_binary, "sitl")
         self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 (lives as long as the process)
