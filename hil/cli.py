@@ -400,6 +400,12 @@ class _Version(argparse.Action):
         parser.exit()
 
 
+def _scenario_arguments(parser: argparse.ArgumentParser, variant_help: str) -> None:
+    """The scenario positional and ``--variant`` of the commands that take a scenario."""
+    parser.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
+    parser.add_argument("--variant", help=variant_help)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``hil``."""
     parser = argparse.ArgumentParser(prog="hil", description=__doc__)
@@ -408,8 +414,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
 
     run = sub.add_parser("run", help="run a scenario (every variant unless --variant is given)")
-    run.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
-    run.add_argument("--variant", help="run only this variant")
+    _scenario_arguments(run, "run only this variant")
     run.add_argument("--dut", default="sitl", help="sitl (default), a cflib URI, or none (world only)")
     run.add_argument("--seed", type=int, help="override the scenario's seed")
     run.add_argument("--record-dir", default="out/recordings", help="recordings directory")
@@ -427,8 +432,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     sweep = sub.add_parser("sweep", help="run a scenario over N seeds: each budget's median, p95 and worst "
                                          "seed; statistical budgets judged")
-    sweep.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
-    sweep.add_argument("--variant", help="only this variant (default: every one)")
+    _scenario_arguments(sweep, "only this variant (default: every one)")
     sweep.add_argument("--seeds", type=int,
                        help="how many seeds (default: the most any statistical budget of the runs needs)")
     sweep.add_argument("--first-seed", type=int,
@@ -489,14 +493,12 @@ def build_parser() -> argparse.ArgumentParser:
     rec.set_defaults(func=_cmd_recover)
 
     budget = sub.add_parser("linkbudget", help="the link need of a scenario per link, link frames v2 and v3")
-    budget.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
-    budget.add_argument("--variant", help="only this variant")
+    _scenario_arguments(budget, "only this variant")
     budget.set_defaults(func=_cmd_linkbudget)
 
     chan = sub.add_parser("channel-report", help="a scenario's channel (emulator only) beside the published "
                                                  "LPS statistics (docs/uwb_realism.md §2-5)")
-    chan.add_argument("scenario", help="scenario name (fixtures/scenarios/<name>.toml) or path")
-    chan.add_argument("--variant", help="only this variant")
+    _scenario_arguments(chan, "only this variant")
     chan.add_argument("--seed", type=int, help="override the scenario's seed")
     chan.add_argument("--seconds", type=float, default=10.0, help="virtual seconds of each of the two runs")
     chan.add_argument("--anchors-only", action="store_true",
