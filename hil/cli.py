@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: GPL-3.0-or-later
 """The ``hil`` command: run, sweep, record, profile, replay, report, budgets, recover, sitl, list,
-linkbudget, channel-report."""
+linkbudget, channel-report, thesis-table."""
 
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ from hil.runner import (
     run_scenario,
     summary,
 )
-from hil.sweep import Replay, SweepOptions, format_sweep, run_sweep
+from hil.sweep import Replay, SweepOptions, format_sweep, run_sweep, thesis
 
 PROGRESS_PERIOD_S = 5.0
 """Without a terminal, a progress line every this many seconds of run time (logs of long runs)."""
@@ -369,6 +369,27 @@ def _cmd_channel_report(args: argparse.Namespace) -> int:
     return worst
 
 
+def _cmd_thesis_table(args: argparse.Namespace) -> int:
+    """The thesis's experiments beside the bench's (hil.sweep.thesis); with --run, their sweeps first."""
+    rows = thesis.load_rows()
+    thesis.check_rows(rows, load_budget_dir(DEFAULT_BUDGET_DIR))
+    directory = Path(args.sweep_dir)
+    if args.run:
+        for scenario, variant in thesis.runs(rows):
+            options = SweepOptions(seeds=args.seeds, jobs=args.jobs, ray=args.ray, keep_worst=0,
+                                   record_dir=directory,
+                                   progress=lambda line: print(line, file=sys.stderr, flush=True))
+            result = run_sweep(scenario, variant, options)
+            print(format_sweep(result, Replay(scenario, "sitl", DEFAULT_BUDGET_DIR, None)), file=sys.stderr)
+    table = thesis.format_table(rows, directory)
+    print(table)
+    if args.write:
+        target = Path(args.write)
+        target.write_text(thesis.replace_block(target.read_text(encoding="utf-8"), table), encoding="utf-8")
+        print(f"thesis table written into {target}", file=sys.stderr)
+    return 0
+
+
 PIN_FILE = "crazyflie_firmware.commit"
 """The pinned crazyflie-firmware commit, beside this module (firmware/crazyflie_firmware.mk reads it too)."""
 
@@ -504,6 +525,18 @@ def build_parser() -> argparse.ArgumentParser:
     chan.add_argument("--anchors-only", action="store_true",
                       help="the neighbours' radios off: the published figures' tag among 8 anchors")
     chan.set_defaults(func=_cmd_channel_report)
+
+    table = sub.add_parser("thesis-table", help="the thesis's experiments beside the bench's: median and p95 "
+                                                "over seeds (fixtures/thesis/experiments.toml)")
+    table.add_argument("--sweep-dir", default=str(thesis.SUMMARIES),
+                       help=f"where the sweeps' <run>_sweep.json are (default {thesis.SUMMARIES})")
+    table.add_argument("--run", action="store_true", help="run the rows' sweeps first (long: tens of runs)")
+    table.add_argument("--seeds", type=int, default=20, help="with --run: seeds per run (default 20)")
+    table.add_argument("--jobs", type=int, help="with --run: runs at once (default: every local core)")
+    table.add_argument("--ray", metavar="ADDRESS|local", help="with --run: run the seeds on a Ray cluster")
+    table.add_argument("--write", metavar="FILE",
+                       help="replace the table between FILE's thesis-table markers (README.md)")
+    table.set_defaults(func=_cmd_thesis_table)
 
     sitl = sub.add_parser("sitl", help="a simulated Crazyflie in real time (cf-sitl, world, plant) for cflib "
                                        "clients and cfclient on udp://127.0.0.1:<port>")

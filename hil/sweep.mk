@@ -8,14 +8,25 @@
 #                    <run>_sweep.json in $(SWEEP_OUT). SWEEP_ARGS passes options to `hil sweep`, e.g.
 #                    SWEEP_ARGS="--ray local" or SWEEP_ARGS="--ray <address> --keep-worst 3".
 #                    Exits non-zero when any of them did not pass, after running both.
+#   make thesis-table  the README's table "The thesis's experiments on the bench": every run of
+#                    fixtures/thesis/experiments.toml over $(THESIS_SEEDS) seeds (hil thesis-table --run),
+#                    the summaries kept in recordings/sweeps/ (commit them with the README). THESIS_ARGS
+#                    passes options, e.g. THESIS_ARGS="--ray local". Long (about 140 runs).
 
 SWEEP_OUT  ?= out/sweep
 SWEEP_ARGS ?=
 SWEEPS     := 'ral_drift --variant with_ral' 'afc_converge'
 
-.PHONY: sweep
+THESIS_SEEDS ?= 20
+THESIS_ARGS  ?=
+
+.PHONY: sweep thesis-table
 
 sweep: setup $(FW_BUILD_TARGETS)
 	@rc=0; for run in $(SWEEPS); do \
 	  $(VENV)/bin/hil sweep $$run --record-dir $(SWEEP_OUT) $(SWEEP_ARGS) || rc=1; \
 	done; exit $$rc
+
+thesis-table: setup $(FW_BUILD_TARGETS)
+	$(VENV)/bin/hil thesis-table --run --seeds $(THESIS_SEEDS) --sweep-dir recordings/sweeps --write README.md \
+	  $(THESIS_ARGS)
