@@ -23,8 +23,10 @@
 # reaches every partial link (ld -r) of the Kbuild tree; the app's Kbuilds drop it from theirs
 # (app/Kbuild says why, docs/crazyflie.md §1.4). The wraps: the fake DW1000 under the Loco driver
 # (spiExchange, digitalRead, digitalWrite; docs/crazyflie.md §4.1), setpoint capture
-# (commanderSetSetpoint) and the motors kept off (motorsSetRatio, motorsBeep, motorsTest,
-# motorsStop; app/src/motors_off.c).
+# (commanderSetSetpoint), the motors kept off (motorsSetRatio, motorsBeep, motorsTest,
+# motorsStop; app/src/motors_off.c) and the IMU from the plant (bmi088_get_gyro_data,
+# bmi088_get_accel_data; app/src/imu_wrap.c, docs/crazyflie.md §11). The shadow's src/imu links
+# to firmware/imu (the synthesiser).
 # The core way uses the firmware's own CMSIS-DSP (it already builds arm_mat_*), not firmware/cmsis.mk.
 
 CF_APP_SRC        := firmware/crazyflie/app
@@ -34,13 +36,14 @@ CF_APP_WAYS       := core fork
 CF_APP_JOBS       ?= 2
 CF_APP_BUDGET     := fixtures/budgets/crazyflie/size.toml
 CF_APP_WRAPS      := spiExchange digitalRead digitalWrite commanderSetSetpoint \
-                     motorsSetRatio motorsBeep motorsTest motorsStop
+                     motorsSetRatio motorsBeep motorsTest motorsStop \
+                     bmi088_get_gyro_data bmi088_get_accel_data
 cf_app_comma := ,
 cf_app_space := $(subst ,, )
 CF_APP_LDFLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 \
                   -Wl,$(subst $(cf_app_space),$(cf_app_comma),$(addprefix --wrap=,$(CF_APP_WRAPS)))
 CF_APP_WARN    := -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wformat=2 -Wundef -Wmissing-prototypes
-CF_APP_INC_fork := -I$(abspath firmware/link) -I$(abspath $(CF_APP_DW1000_DIR))
+CF_APP_INC_fork := -I$(abspath firmware/link) -I$(abspath $(CF_APP_DW1000_DIR)) -I$(abspath firmware/imu)
 CF_APP_INC_core := $(CF_APP_INC_fork) -I$(abspath firmware/core/include)
 
 CF_APP_BINS := $(foreach w,$(CF_APP_WAYS),$(CF_APP_OUT)/$(w)/cf2.bin)
@@ -63,7 +66,8 @@ cf-app: $(CF_APP_BINS)
 # Always run: Bitcraze's make decides what is out of date (the first build of a way takes about a
 # minute on 2 cores, docs/crazyflie.md §1.1; a rebuild of an app change a few seconds). The tree
 # must be a git checkout: the firmware's version step runs git rev-parse HEAD (docs/crazyflie.md
-# §1.2).
+# §1.2). The saved command of the final link (build/.firmware.cmd) is removed first: Kbuild would
+# otherwise reuse the first build's link line, and its --wrap list, for ever (docs/crazyflie.md §1.4).
 .SECONDEXPANSION:
 $(CF_APP_BINS): $(CF_APP_OUT)/%/cf2.bin: cf-app-force $$(CF_FIRMWARE_STAMP) | $$(CF_FIRMWARE_CHECK) $(APT_STAMP)
 	@test -f $(CF_APP_DW1000_DIR)/fake_dw1000.c || { echo "cf-app: $(CF_APP_DW1000_DIR)/fake_dw1000.c" \
@@ -73,9 +77,11 @@ $(CF_APP_BINS): $(CF_APP_OUT)/%/cf2.bin: cf-app-force $$(CF_FIRMWARE_STAMP) | $$
 	@set -e; d='$(CF_APP_OUT)/$*/app'; mkdir -p "$$d/src"; \
 	for f in Makefile Kbuild app-config; do ln -sfn '$(abspath $(CF_APP_SRC))'/$$f "$$d/$$f"; done; \
 	find "$$d/src" -maxdepth 1 -type l -delete; \
+	rm -f "$$d/build/.firmware.cmd"; \
 	for f in '$(abspath $(CF_APP_SRC))'/src/*; do ln -sfn "$$f" "$$d/src/"; done; \
 	$(call cf_app_subdir,$$d/src/link,$(wildcard firmware/link/*.c firmware/link/*.h)); \
 	$(call cf_app_subdir,$$d/src/dw1000,$(wildcard $(CF_APP_DW1000_DIR)/fake_dw1000.c $(CF_APP_DW1000_DIR)/fake_dw1000.h)); \
+	$(call cf_app_subdir,$$d/src/imu,$(wildcard firmware/imu/*.c firmware/imu/*.h)); \
 	if [ '$*' = core ]; then \
 	  $(call cf_app_subdir,$$d/src/core,$(wildcard firmware/core/src/*.c firmware/core/src/*.h)); \
 	else rm -rf "$$d/src/core"; fi
@@ -83,7 +89,7 @@ $(CF_APP_BINS): $(CF_APP_OUT)/%/cf2.bin: cf-app-force $$(CF_FIRMWARE_STAMP) | $$
 	@cd '$(CF_APP_OUT)/$*/app' && env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make -j$(CF_APP_JOBS) \
 	  CRAZYFLIE_BASE='$(CF_FIRMWARE_DIR)' CF_APP_WAY=$* CF_APP_WARN='$(CF_APP_WARN)' \
 	  CF_APP_INC='$(CF_APP_INC_$*)' LDFLAGS='$(CF_APP_LDFLAGS)' > '$(abspath $(CF_APP_OUT))/$*/build.log' 2>&1 || \
-	  { grep -B2 -A6 -m5 -E 'error|warning' '$(CF_APP_OUT)/$*/build.log' >&2 || tail -n 40 '$(CF_APP_OUT)/$*/build.log' >&2; echo "cf-app $*: the firmware build failed" \
+	  { grep -B2 -A6 -m5 -E 'error|warning' '$(abspath $(CF_APP_OUT))/$*/build.log' >&2 || tail -n 40 '$(abspath $(CF_APP_OUT))/$*/build.log' >&2; echo "cf-app $*: the firmware build failed" \
 	    "(log: $(CF_APP_OUT)/$*/build.log)" >&2; exit 1; }
 	@cp '$(CF_APP_OUT)/$*/app/build/cf2.bin' '$(CF_APP_OUT)/$*/app/build/cf2.elf' \
 	  '$(CF_APP_OUT)/$*/app/build/cf2.map' '$(CF_APP_OUT)/$*/'

@@ -57,13 +57,24 @@ static bool finite3(const float v[3])
   return isfinite(v[0]) && isfinite(v[1]) && isfinite(v[2]);
 }
 
+static float norm2(const float q[4])
+{
+  return q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+}
+
+bool imu_synth_body_valid(const imu_body_t *b)
+{
+  const float n2 = norm2(b->q);
+  return finite3(b->pos) && finite3(b->vel) && finite3(b->acc) && finite3(b->omega) &&
+         isfinite(n2) && n2 > 1e-6f;
+}
+
 bool imu_synth_set_body(imu_synth_t *s, const imu_body_t *b)
 {
-  const float n2 = b->q[0] * b->q[0] + b->q[1] * b->q[1] + b->q[2] * b->q[2] + b->q[3] * b->q[3];
-  if (!finite3(b->pos) || !finite3(b->vel) || !finite3(b->acc) || !finite3(b->omega) ||
-      !isfinite(n2) || !(n2 > 1e-6f)) {
+  if (!imu_synth_body_valid(b)) {
     return false;
   }
+  const float n2 = norm2(b->q);
   s->body = *b;
   const float inv = 1.0f / sqrtf(n2);
   for (int i = 0; i < 4; i++) {

@@ -27,7 +27,9 @@
  *   per drone); gyro: output noise density 0.014 deg/s/sqrt(Hz); zero-rate offset +-1 deg/s
  *   (1 sigma, once per drone). White noise per sample: density x sqrt(rate / 2) (1 kHz: 500 Hz).
  * Not modelled: vibration, temperature drift, bias random walk, scale and cross-axis errors,
- * range saturation (+-24 g, +-2000 deg/s in the firmware's configuration) and quantisation.
+ * range saturation (+-24 g, +-2000 deg/s in the firmware's configuration) and quantisation (the
+ * Crazyflie app applies both when it turns a sample into the chip's raw counts,
+ * firmware/crazyflie/app/src/imu_plant.h).
  */
 #ifndef IMU_SYNTH_H
 #define IMU_SYNTH_H
@@ -74,7 +76,9 @@ typedef struct {
 void imu_synth_init(imu_synth_t *s, uint32_t seed);
 /* Noise and offsets on (default) or off (exact truth, for tests). */
 void imu_synth_set_noise(imu_synth_t *s, bool on);
-/* The latest body state; false (and ignored) if it is not finite or its quaternion is zero. */
+/* Whether imu_synth_set_body takes b: every field finite and the quaternion not zero. */
+bool imu_synth_body_valid(const imu_body_t *b);
+/* The latest body state; false (and ignored) unless imu_synth_body_valid(b). */
 bool imu_synth_set_body(imu_synth_t *s, const imu_body_t *b);
 /* One sample at DUT time now_us (see above). */
 void imu_synth_sample(imu_synth_t *s, uint64_t now_us, imu_sample_t *out);

@@ -3,7 +3,8 @@
 
 `make test` builds both ways first (`make cf-app-size`, FW_TEST_TARGETS); the tests here read the
 linked images: every --wrap reaches its wrapper and every wrapper the real function (the app's
-partial links must not wrap twice), no code outside motors.c reaches a motor output, the fc.* and
+partial links must not wrap twice), no code outside motors.c reaches a motor output, the sensors
+task reads the IMU through the wrappers while the BMI088 self-tests read the real chip, the fc.* and
 hil.* groups are linked in the way that has them. Also the fc.* names against cf-sitl's, the size
 budget's loader and report, and hil/crazyflie/flash.py against a fake of cflib's bootloader (no
 hardware). Nothing here runs the firmware.
@@ -29,7 +30,9 @@ BUDGET = ROOT / "fixtures" / "budgets" / "crazyflie" / "size.toml"
 BUILD = ROOT / "build" / "crazyflie"
 WAYS = ("core", "fork")
 WRAPPED = ("spiExchange", "digitalRead", "digitalWrite", "commanderSetSetpoint",
-           "motorsSetRatio", "motorsBeep", "motorsTest", "motorsStop")
+           "motorsSetRatio", "motorsBeep", "motorsTest", "motorsStop",
+           "bmi088_get_gyro_data", "bmi088_get_accel_data")
+IMU_READS = ("bmi088_get_gyro_data", "bmi088_get_accel_data")
 MOTOR_ENTRIES = ("motorsSetRatio", "motorsBeep", "motorsTest", "motorsStop")
 # motors.c's own calls, which --wrap cannot see (a definition in the same object): motorsInit's
 # motorsStop at boot, and motorsStop's motorsSetRatio(stop ratio 0).
@@ -74,8 +77,44 @@ def test_every_wrapper_calls_the_real_function(image: tuple[str, Path, set[tuple
     for name in WRAPPED:
         assert f"__wrap_{name}" in callees, f"nothing calls __wrap_{name}: the --wrap did not apply"
         assert (f"__wrap_{name}", f"__wrap_{name}") not in pairs
-    for name in ("spiExchange", "digitalRead", "digitalWrite", "commanderSetSetpoint"):
+    for name in ("spiExchange", "digitalRead", "digitalWrite", "commanderSetSetpoint", *IMU_READS):
         assert (f"__wrap_{name}", name) in pairs, f"__wrap_{name} does not reach the real {name}"
+
+
+def test_sensors_task_reads_the_wrapped_imu_and_the_self_tests_the_real_one(
+        image: tuple[str, Path, set[tuple[str, str]]]) -> None:
+    """The IMU from the plant (app/src/imu_wrap.c): sensorsTask's raw reads go through the
+    wrappers; bmi088_perform_accel_selftest's reads stay inside bmi088_accel.c (a definition in the
+    same object, which --wrap does not see) and bmi088_perform_gyro_selftest reads neither."""
+    _, _, pairs = image
+    for name in IMU_READS:
+        assert ("sensorsTask", f"__wrap_{name}") in pairs
+        assert ("sensorsTask", name) not in pairs
+        assert not {("bmi088_perform_gyro_selftest", name),
+                    ("bmi088_perform_gyro_selftest", f"__wrap_{name}")} & pairs
+        real = {caller for caller, callee in pairs if callee == name}
+        assert real <= {f"__wrap_{name}", "bmi088_perform_accel_selftest"}, sorted(real)
+    assert ("bmi088_perform_accel_selftest", "bmi088_get_accel_data") in pairs
+    assert ("bmi088_perform_accel_selftest", "__wrap_bmi088_get_accel_data") not in pairs
+
+
+def test_imu_counts_use_the_firmwares_ranges() -> None:
+    """imu_plant.h's counts per deg/s and per g are those of the ranges sensors_bmi088_bmp3xx.c
+    configures (read in the tree the images were built from: the build's `source` link)."""
+    tree = BUILD / WAYS[0] / "app" / "build" / "source"
+    sensors = (tree / "src" / "hal" / "src" / "sensors_bmi088_bmp3xx.c").read_text()
+    gyro_range = re.search(r"#define SENSORS_BMI088_GYRO_FS_CFG\s+BMI088_GYRO_RANGE_(\d+)_DPS", sensors)
+    gyro_lsb = re.search(r"#define SENSORS_BMI088_DEG_PER_LSB_CFG\s+\(2\.0f \*(\d+)\.0f\) / 65536\.0f", sensors)
+    acc_range = re.search(r"#define SENSORS_BMI088_ACCEL_FS_CFG\s+BMI088_ACCEL_RANGE_(\d+)G", sensors)
+    acc_lsb = re.search(r"#define SENSORS_BMI088_ACCEL_CFG\s+(\d+)", sensors)
+    assert gyro_range and gyro_lsb and acc_range and acc_lsb
+    assert gyro_range.group(1) == gyro_lsb.group(1) and acc_range.group(1) == acc_lsb.group(1)
+    header = (ROOT / "firmware" / "crazyflie" / "app" / "src" / "imu_plant.h").read_text()
+    gyro = re.search(r"#define IMU_PLANT_GYRO_LSB_PER_DPS \(65536\.0f / (\d+)\.0f\)", header)
+    acc = re.search(r"#define IMU_PLANT_ACC_LSB_PER_G \(65536\.0f / (\d+)\.0f\)", header)
+    assert gyro and acc
+    assert int(gyro.group(1)) == 2 * int(gyro_range.group(1))
+    assert int(acc.group(1)) == 2 * int(acc_range.group(1))
 
 
 def test_locodeck_reaches_the_fake_dw1000(image: tuple[str, Path, set[tuple[str, str]]]) -> None:

@@ -15,6 +15,8 @@
  *   - frames the firmware transmitted through the fake DW1000, sent upstream as UWB_TX with their
  *     DW1000 TX time, and the core way's own P2P frames;
  *   - the latest captured commander setpoint, sent as SETPOINT when its number changes.
+ * PLANT_STATE (announced, caps bit 7) is handed on arrival to the IMU from the plant
+ * (imu_plant.h): Bitcraze's sensors task then reads synthesised BMI088 counts (imu_wrap.c).
  * Real time only (a Crazyflie cannot run in lockstep): DUT time is usecTimestamp(); ADVANCE is
  * answered NOT_LOCKSTEP + ACK, as LINK_FRAMES.md §4 says. The fake DW1000's SYS_TIME is the latest
  * injected RX stamp extrapolated at the nominal 63.8976 GHz, as cf-sitl's clock (docs/crazyflie.md
@@ -43,6 +45,7 @@
 #include "app_counters.h"
 #include "app_glue.h"
 #include "dw1000_bus.h"
+#include "imu_plant.h"
 #include "setpoint_capture.h"
 
 #define MASK40 0xFFFFFFFFFFull
@@ -53,7 +56,8 @@
 #define RX_WAIT_MS 1
 #define PENDING_MAX 4u
 #define STACK_CHECK_EVERY 256u
-#define BASE_CAPS (LINK_CAP_UWB_RX | LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT | LINK_CAP_COMPACT)
+#define BASE_CAPS (LINK_CAP_UWB_RX | LINK_CAP_TX_MIRROR | LINK_CAP_SETPOINT | LINK_CAP_COMPACT | \
+                   LINK_CAP_PLANT_STATE)
 #define RTT_UP_SIZE 1024u   /* LINK_FRAMES.md §10: ~10 ms of the heaviest scenario's upstream */
 #define RTT_DOWN_SIZE 512u  /* never loses: what does not fit waits in OpenOCD */
 
@@ -187,6 +191,7 @@ static void handle_packet(const uint8_t *pkt, size_t len, bool from_rtt)
   link_rx_result_t res;
   link_rx_feed(&st.rx, pkt, len, &res);
   for (unsigned i = 0; i < res.nerr; i++) {
+    imu_plant_link_error(&app_imu, &res.err[i]);
     report(&res.err[i]);
   }
   if (!res.has_msg) {
@@ -210,8 +215,8 @@ static void handle_packet(const uint8_t *pkt, size_t len, bool from_rtt)
         app_n.ignored++;
       }
       break;
-    case LINK_MSG_PLANT_STATE: /* not announced (LINK_CAP_PLANT_STATE): the app's IMU is its own */
-      app_n.ignored++;
+    case LINK_MSG_PLANT_STATE: /* real time: taken on arrival, its dt_us ignored (LINK_FRAMES.md §4) */
+      (void)imu_plant_state(&app_imu, m, usecTimestamp()); /* a refused one counts in hil.plantRefused */
       break;
     case LINK_MSG_TABLE:
       if (app_glue_table(m->data, m->len, &status)) {
@@ -284,6 +289,7 @@ static void poll_upstream(void)
 void appMain(void)
 {
   st.radio_id = (uint8_t)(configblockGetRadioAddress() & 0xFFu);
+  imu_plant_seed(&app_imu, (uint32_t)configblockGetRadioAddress());
   link_rx_init(&st.rx);
   link_tx_init(&st.tx, emit, NULL);
   rtt_link_init(&rtt, &_SEGGER_RTT, rtt_up, RTT_UP_SIZE, rtt_down, RTT_DOWN_SIZE);
@@ -329,4 +335,8 @@ LOG_ADD(LOG_UINT32, spOther, &app_n.sp_other)
 LOG_ADD(LOG_UINT32, motorCalls, &app_n.motor_calls)
 LOG_ADD(LOG_UINT32, ignored, &app_n.ignored)
 LOG_ADD(LOG_UINT32, stackFree, &stack_free_words)
+LOG_ADD(LOG_UINT32, plantStates, &app_imu.states)
+LOG_ADD(LOG_UINT32, plantRefused, &app_imu.refused)
+LOG_ADD(LOG_UINT32, imuSynth, &app_imu.synth_samples)
+LOG_ADD(LOG_UINT32, imuReal, &app_imu.real_samples)
 LOG_GROUP_STOP(hil)
