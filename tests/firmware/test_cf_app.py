@@ -104,7 +104,8 @@ def test_imu_counts_use_the_firmwares_ranges() -> None:
     tree = BUILD / WAYS[0] / "app" / "build" / "source"
     sensors = (tree / "src" / "hal" / "src" / "sensors_bmi088_bmp3xx.c").read_text()
     gyro_range = re.search(r"#define SENSORS_BMI088_GYRO_FS_CFG\s+BMI088_GYRO_RANGE_(\d+)_DPS", sensors)
-    gyro_lsb = re.search(r"#define SENSORS_BMI088_DEG_PER_LSB_CFG\s+\(2\.0f \*(\d+)\.0f\) / 65536\.0f", sensors)
+    gyro_lsb = re.search(r"#define SENSORS_BMI088_DEG_PER_LSB_CFG\s+\(2\.0f \*(\d+)\.0f\) / 65536\.0f",
+                         sensors)
     acc_range = re.search(r"#define SENSORS_BMI088_ACCEL_FS_CFG\s+BMI088_ACCEL_RANGE_(\d+)G", sensors)
     acc_lsb = re.search(r"#define SENSORS_BMI088_ACCEL_CFG\s+(\d+)", sensors)
     assert gyro_range and gyro_lsb and acc_range and acc_lsb
