@@ -138,7 +138,7 @@ void imu_synth_sample(imu_synth_t *s, uint64_t now_us, imu_sample_t *out)
   if (s->have_body) {
     imu_synth_truth(&s->body, now_us, out);
   } else {
-    const imu_body_t rest = {.q = {1.0f, 0.0f, 0.0f, 0.0f}};
+    static const imu_body_t rest = {.q = {1.0f, 0.0f, 0.0f, 0.0f}}; /* read-only: not on the stack */
     imu_synth_truth(&rest, 0u, out);
   }
   if (!s->noise) {

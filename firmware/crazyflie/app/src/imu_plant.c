@@ -44,7 +44,8 @@ void imu_plant_link_error(imu_plant_t *p, const link_err_t *e)
   }
 }
 
-/* The newest published state into the synthesiser, unless the link side is writing it. */
+/* The newest published state into the synthesiser, unless the link side is writing it (the copy
+ * is staged in p rather than on the stack: this runs on the sensors task's small stack). */
 static void take(imu_plant_t *p)
 {
   const uint32_t seq = p->seq;
@@ -52,7 +53,7 @@ static void take(imu_plant_t *p)
   if ((seq & 1u) != 0u || seq == p->taken) {
     return;
   }
-  const imu_body_t b = p->inbox;
+  p->staged = p->inbox;
   atomic_thread_fence(memory_order_seq_cst);
   if (p->seq != seq) {
     return;
@@ -61,7 +62,7 @@ static void take(imu_plant_t *p)
     imu_synth_init(&p->synth, p->seed);
     p->seeded = true;
   }
-  (void)imu_synth_set_body(&p->synth, &b); /* valid: imu_plant_state checked it */
+  (void)imu_synth_set_body(&p->synth, &p->staged); /* valid: imu_plant_state checked it */
   p->taken = seq;
 }
 

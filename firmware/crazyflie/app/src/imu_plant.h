@@ -67,6 +67,7 @@ typedef struct {
   uint32_t taken;          /* seq of the state the synthesiser holds; 0: none yet */
   bool seeded;             /* synth initialised from seed */
   bool synthesising;       /* the latest sample was synthesised */
+  imu_body_t staged;       /* the inbox as copied, taken if the counter did not move meanwhile */
   imu_synth_t synth;
   imu_plant_mean_t real_gyro, real_acc;
   uint32_t synth_samples;  /* gyro and accelerometer samples replaced (log hil.imuSynth) */

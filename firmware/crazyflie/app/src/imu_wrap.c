@@ -15,13 +15,22 @@
  * object); tests/firmware/test_cf_app.py checks both in the linked images. gyroSelftest's read
  * and sensorsDeviceInit's run at start-up, before the app task and so before any state: real.
  * Time is usecTimestamp(), the clock the link task stamps each state with on arrival.
+ * The synthesiser runs on the sensors task's stack (2 x configMINIMAL_STACK_SIZE = 300 words):
+ * its high-water mark is logged as hil.sensStackFree; FreeRTOS's stack-overflow check
+ * (configCHECK_FOR_STACK_OVERFLOW 1) stays on.
  */
 #include <stdint.h>
+
+#include "FreeRTOS.h"
+#include "task.h"
 
 #include "bmi088.h"
 #include "usec_time.h"
 
+#include "app_counters.h"
 #include "imu_plant.h"
+
+#define STACK_CHECK_EVERY 1024u /* synthesised samples */
 
 imu_plant_t app_imu;
 
@@ -32,6 +41,8 @@ uint16_t __wrap_bmi088_get_accel_data(struct bmi088_sensor_data *accel, struct b
 
 typedef bool (*imu_plant_fn)(imu_plant_t *p, uint64_t now_us, int16_t raw[3]);
 
+/* Synthesised samples come from the sensors task only (the self-test's reads come before any
+ * state), so its stack's high-water mark, with the synthesiser's calls on it, is measured here. */
 static void replace(struct bmi088_sensor_data *d, imu_plant_fn fn)
 {
   int16_t raw[3] = {d->x, d->y, d->z};
@@ -39,6 +50,9 @@ static void replace(struct bmi088_sensor_data *d, imu_plant_fn fn)
     d->x = raw[0];
     d->y = raw[1];
     d->z = raw[2];
+    if (app_imu.synth_samples % STACK_CHECK_EVERY == 1u) {
+      app_n.sensors_stack_free = (uint32_t)uxTaskGetStackHighWaterMark(NULL);
+    }
   }
 }
 
