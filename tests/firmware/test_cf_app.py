@@ -136,6 +136,9 @@ def test_log_groups_of_each_way(image: tuple[str, Path, set[tuple[str, str]]]) -
     way, path, _ = image
     mapped = path.with_suffix(".map").read_text(errors="replace")
     assert ".log.hil" in mapped
+    image_bytes = path.read_bytes()
+    for name in ("plantStates", "plantRefused", "imuSynth", "imuReal", "sensStackFree"):
+        assert f"{name}\0".encode() in image_bytes, f"hil.{name} is not in the {way} image"
     assert (".log.fc" in mapped) == (way == "core")
     assert (".param.fc" in mapped) == (way == "core")
 
