@@ -5,7 +5,7 @@
  * reads, so its own bias calibration, scaling, airframe alignment and low-pass run on them and the
  * Kalman filter sees what it would see in flight while the drone sits on the desk
  * (docs/crazyflie.md §11). Portable C (no OS, no allocation, no globals, time passed in; all state
- * in imu_plant_t): the unit tests (tests/test_imu_plant.c) and a host build of the app compile it
+ * in imu_plant_t): the unit tests (firmware/crazyflie/app/tests/test_imu_plant.c) and a host build of the app compile it
  * as the Crazyflie does. imu_wrap.c is the on-board glue: the linker's --wrap of the Bosch
  * driver's bmi088_get_gyro_data and bmi088_get_accel_data calls the real chip, then
  * imu_plant_gyro / imu_plant_accel below.
@@ -22,7 +22,8 @@
  * A sample is synthesised while a state has arrived within IMU_PLANT_TIMEOUT_US; otherwise
  * (before the first state, or when the bench has stopped sending) the real chip's sample passes
  * unchanged and the Crazyflie behaves as stock. While the real samples pass, their running mean
- * (the last IMU_PLANT_MEAN_SAMPLES or fewer) is kept: it is the real chip's zero-rate offset and,
+ * is kept (a plain mean of the first IMU_PLANT_MEAN_SAMPLES, then forgetting with that time
+ * constant, about 0.5 s at 1 kHz): it is the real chip's zero-rate offset and,
  * minus 1 g on z, its zero-g offset on the desk. The synthesised chip takes these as its offsets
  * (in place of imu_synth's drawn ones) each time it starts, so the gyro bias and accelerometer
  * scale the firmware calibrated on the real chip at start-up remain right for the synthesised
@@ -48,7 +49,7 @@
 #define IMU_PLANT_GYRO_LSB_PER_DPS (65536.0f / 4000.0f) /* +-2000 deg/s: 16.384 counts per deg/s */
 #define IMU_PLANT_ACC_LSB_PER_G (65536.0f / 48.0f)      /* +-24 g: 1365.33 counts per g */
 #define IMU_PLANT_TIMEOUT_US 500000u                    /* no state for 0.5 s: the real chip again */
-#define IMU_PLANT_MEAN_SAMPLES 512u                     /* real samples in the offsets' mean */
+#define IMU_PLANT_MEAN_SAMPLES 512u                     /* the offsets' mean: its length, samples */
 
 typedef struct {
   float mean[3];      /* counts */
