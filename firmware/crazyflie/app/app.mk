@@ -4,7 +4,8 @@
 # as the Crazyflie builds them (make cf-app, firmware/crazyflie/crazyflie.mk).
 #
 #   build/fw/crazyflie/app/test_imu_plant, san/…   unit tests, plain and under ASan+UBSan
-#                                                   (cf-app-unit-test: about 1 s in all)
+#                                                   (cf-app-unit-test: about 10 s to build here,
+#                                                   0.1 s to run)
 #
 # This file sorts before firmware/imu/imu.mk and firmware/link/link.mk, so the prerequisites that
 # name their variables are written `$$(…)` (second expansion, once every makefile is read).
