@@ -10,6 +10,9 @@
 #   make cf-app-size   both ELFs against fixtures/budgets/crazyflie/size.toml (flash, static RAM,
 #                      CCM; the stock image leaves 552 B of CCM and about 36 KB of RAM,
 #                      docs/crazyflie.md §1.1)
+#   make cf-app-stack  each app task's static worst-case stack (the deepest call path in the .su/.ci
+#                      call graph of every object, plus the task-switch context) against the [stack]
+#                      section of the same file (hil/crazyflie/stack.py, docs/crazyflie.md §11)
 #   make cf-flash DUT=radio://…   flashes the core build with cflib's bootloader
 #                      (hil/crazyflie/flash.py, docs/crazyflie.md §1.6)
 #
@@ -45,6 +48,10 @@ CF_APP_LDFLAGS := -mcpu=cortex-m4 -mthumb -mfloat-abi=hard -mfpu=fpv4-sp-d16 \
 CF_APP_WARN    := -Wall -Wextra -Werror -Wshadow -Wdouble-promotion -Wformat=2 -Wundef -Wmissing-prototypes
 CF_APP_INC_fork := -I$(abspath firmware/link) -I$(abspath $(CF_APP_DW1000_DIR)) -I$(abspath firmware/imu)
 CF_APP_INC_core := $(CF_APP_INC_fork) -I$(abspath firmware/core/include)
+# Every object of the build (Bitcraze's, FreeRTOS's and the app's) writes its frame sizes (.su) and
+# call graph (.ci) next to its .o, through Bitcraze's EXTRA_CFLAGS (scripts/Makefile.lib adds it to
+# every directory's ccflags-y). Neither flag changes the code; the stack budget reads them.
+CF_APP_STACK_CFLAGS := -fstack-usage -fcallgraph-info=su
 
 CF_APP_BINS := $(foreach w,$(CF_APP_WAYS),$(CF_APP_OUT)/$(w)/cf2.bin)
 CF_APP_ELFS := $(CF_APP_BINS:.bin=.elf)
@@ -57,7 +64,7 @@ mkdir -p $(1) && rm -f $(1)/* && ln -s $(abspath $(2)) $(1)/ && \
   echo 'obj-y += $(patsubst %.c,%.o,$(notdir $(filter %.c,$(2))))'; } > $(1)/Kbuild
 endef
 
-.PHONY: cf-app cf-app-size cf-flash cf-app-force
+.PHONY: cf-app cf-app-size cf-app-stack cf-flash cf-app-force
 
 cf-app: $(CF_APP_BINS)
 	@for w in $(CF_APP_WAYS); do echo "cf-app $$w: $(CF_APP_OUT)/$$w/cf2.bin" \
@@ -88,7 +95,7 @@ $(CF_APP_BINS): $(CF_APP_OUT)/%/cf2.bin: cf-app-force $$(CF_FIRMWARE_STAMP) | $$
 	@echo "cf-app $*: building cf2 with the app against $(CF_FIRMWARE_DIR) (log: $(CF_APP_OUT)/$*/build.log)"
 	@cd '$(CF_APP_OUT)/$*/app' && env -u MAKEFLAGS -u MFLAGS -u MAKELEVEL make -j$(CF_APP_JOBS) \
 	  CRAZYFLIE_BASE='$(CF_FIRMWARE_DIR)' CF_APP_WAY=$* CF_APP_WARN='$(CF_APP_WARN)' \
-	  CF_APP_INC='$(CF_APP_INC_$*)' LDFLAGS='$(CF_APP_LDFLAGS)' > '$(abspath $(CF_APP_OUT))/$*/build.log' 2>&1 || \
+	  CF_APP_INC='$(CF_APP_INC_$*)' EXTRA_CFLAGS='$(CF_APP_STACK_CFLAGS)' LDFLAGS='$(CF_APP_LDFLAGS)' > '$(abspath $(CF_APP_OUT))/$*/build.log' 2>&1 || \
 	  { grep -B2 -A6 -m5 -E 'error|warning' '$(abspath $(CF_APP_OUT))/$*/build.log' >&2 || tail -n 40 '$(abspath $(CF_APP_OUT))/$*/build.log' >&2; echo "cf-app $*: the firmware build failed" \
 	    "(log: $(CF_APP_OUT)/$*/build.log)" >&2; exit 1; }
 	@cp '$(CF_APP_OUT)/$*/app/build/cf2.bin' '$(CF_APP_OUT)/$*/app/build/cf2.elf' \
@@ -101,8 +108,13 @@ $(CF_APP_ELFS): %.elf: %.bin ;
 cf-app-size: $(CF_APP_BINS) | $(VENV_STAMP)
 	@$(PY) -m hil.crazyflie.size $(CF_APP_BUDGET) $(foreach w,$(CF_APP_WAYS),$(w)=$(CF_APP_OUT)/$(w)/cf2.elf)
 
+cf-app-stack: $(CF_APP_BINS) | $(VENV_STAMP)
+	@$(PY) -m hil.crazyflie.stack $(CF_APP_BUDGET) $(foreach w,$(CF_APP_WAYS),$(w)=$(CF_APP_OUT)/$(w)) \
+	  $(addprefix --wrap ,$(CF_APP_WRAPS))
+
 cf-flash: $(CF_APP_OUT)/core/cf2.bin | $(VENV_STAMP)
 	@$(PY) -m hil.crazyflie.flash '$(DUT)' $<
 
-# Two cf2 builds (about a minute each on 2 cores from scratch, seconds when up to date) and the check.
-FW_TEST_TARGETS += cf-app cf-app-size
+# Two cf2 builds (about a minute each on 2 cores from scratch, seconds when up to date) and the checks
+# (the stack check about 1 s).
+FW_TEST_TARGETS += cf-app cf-app-size cf-app-stack

@@ -66,7 +66,7 @@ def _memories(table: Mapping[str, object], path: str, at: str) -> dict[str, int]
 def load_size_budget(path: str | Path) -> SizeBudget:
     """Load and validate the budget file: a [stock] table and one [[way]] per build way."""
     where, doc = read_toml(path)
-    check_keys(doc, where, "", required=("stock", "way"))
+    check_keys(doc, where, "", required=("stock", "way"), optional=("stack",))
     stock = doc["stock"]
     if not isinstance(stock, dict):
         raise FixtureError(where, "stock", "must be a table")
