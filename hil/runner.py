@@ -39,7 +39,7 @@ import logging
 import math
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Collection, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -89,14 +89,17 @@ REALTIME_STATE_PERIOD_MS = 20
 """The state block's period on a real-time link (50 Hz instead of 100): there every packet counts
 against the link (a Crazyradio carries about 500/s, hil/link/capacity.py), and 50 Hz still gives
 the budgets hundreds of samples."""
+APP_BLOCK: LogBlocks = {"app": (1000, ("hil.stackFree",))}
+"""On a real-time link (a Crazyflie running firmware/crazyflie/app): the app task's stack
+high-water mark once a second (fixtures/budgets/hardware.toml; the app refreshes it every 256 loops)."""
 
 
 def bench_log_blocks(lockstep: bool) -> LogBlocks:
     """LOG_BLOCKS as the bench starts them: in lockstep as they are, in real time with the state
-    block at REALTIME_STATE_PERIOD_MS."""
+    block at REALTIME_STATE_PERIOD_MS and the app's APP_BLOCK."""
     if lockstep:
         return LOG_BLOCKS
-    return {**LOG_BLOCKS, "state": (REALTIME_STATE_PERIOD_MS, LOG_BLOCKS["state"][1])}
+    return {**LOG_BLOCKS, "state": (REALTIME_STATE_PERIOD_MS, LOG_BLOCKS["state"][1]), **APP_BLOCK}
 
 
 @dataclass(frozen=True)
@@ -229,17 +232,18 @@ def _with_duration(scenario: Scenario, duration_s: float | None) -> Scenario:
     return dataclasses.replace(scenario, duration_s=duration_s)
 
 
-def prepare(name: str, variant: str | None, budget_dir: Path,
-            seed: int | None = None) -> tuple[Scenario, tuple[Budget, ...], bytes]:
+def prepare(name: str, variant: str | None, budget_dir: Path, seed: int | None = None,
+            features: Collection[str] = ()) -> tuple[Scenario, tuple[Budget, ...], bytes]:
     """Load and check every input of a run (FixtureError / TableError name file and field), the seed
-    (``seed``, else the scenario's) within 0..SEED_MAX."""
+    (``seed``, else the scenario's) within 0..SEED_MAX; the budgets that judge it on a DUT kind with
+    ``features``."""
     scenario = load_scenario(name, variant)
     chosen = scenario.seed if seed is None else seed
     if not 0 <= chosen <= SEED_MAX:
         where = ("command line", "--seed") if seed is not None else (scenario.path, "seed")
         raise FixtureError(*where, f"{chosen} is outside 0..{SEED_MAX} (cf-sitl's --seed range)")
     known = load_budget_dir(budget_dir, also=runs_of(name, scenario))
-    budgets = applicable(known, scenario.name, scenario.variant or "base")
+    budgets = applicable(known, scenario.name, scenario.variant or "base", features)
     return scenario, budgets, encode_table(scenario.formation)
 
 
@@ -501,9 +505,9 @@ def _judge(rec: _Recording, budgets: Sequence[Budget], t_ns: int) -> list[Budget
 
 def run_scenario(name: str, variant: str | None, options: RunOptions) -> RunResult:
     """Run one variant of a scenario through the live DUT of ``options.dut``."""
-    scenario, budgets, blob = prepare(name, variant, options.budget_dir, options.seed)
-    scenario = _with_duration(scenario, options.duration_s)
     kind = live_kind(options.dut)
+    scenario, budgets, blob = prepare(name, variant, options.budget_dir, options.seed, kind.features)
+    scenario = _with_duration(scenario, options.duration_s)
     seed = scenario.seed if options.seed is None else options.seed
     dut_tx_hz = scenario.p2p.rate_hz if scenario.p2p.policy == "rate" else capacity.THESIS_P2P_HZ
     lockstep = "lockstep" in kind.features

@@ -24,6 +24,7 @@ import numpy.typing as npt
 from emulator.types import FloatArray
 from hil.budgets import metrics as m
 from hil.budgets.spec import Budget, Window, applicable, load_budget_dir, recorded_runs
+from hil.dut.registry import KINDS
 from hil.recording.reader import Completion, Recording
 from hil.recording.writer import Recorder
 
@@ -39,11 +40,13 @@ SIGNALS: Mapping[str, str] = {
     "y": "stateEstimate.y",
     "z": "stateEstimate.z",
     "sp_status": "fc.spStatus",
+    "stack_free": "hil.stackFree",
 }
 """DUT log variables the budgets and the report read ("group.name"), wherever the run put them (any
 log block).
 Names as firmware/sitl/sitl_vars.c declares them; ``fc.p2pRx`` is the count behind fc.P2PRate (P2P
-frames handed to the formation core)."""
+frames handed to the formation core). ``hil.stackFree`` is the Crazyflie app's (firmware/crazyflie/app,
+link_task.c), logged on real-time links (hil.runner.bench_log_blocks)."""
 
 
 class Verdict(StrEnum):
@@ -228,6 +231,11 @@ def _position_recovery(run: Run, budget: Budget, window: tuple[float, float]) ->
     return converged
 
 
+def _stack_free_min(run: Run, budget: Budget, window: tuple[float, float]) -> m.Measurement:
+    t, (free,) = run.signals("stack_free")
+    return m.minimum(free[_inside(t, window)])
+
+
 Extractor = Callable[[Run, Budget, tuple[float, float]], m.Measurement]
 
 EXTRACTORS: Mapping[str, Extractor] = {
@@ -242,6 +250,7 @@ EXTRACTORS: Mapping[str, Extractor] = {
     "settling_time_s": _settling_time,
     "ral_detection_time_s": _ral_detection,
     "position_recovery_time_s": _position_recovery,
+    "stack_free_min_words": _stack_free_min,
 }
 """How each metric of spec.METRICS gets its arrays from a recording."""
 
@@ -319,7 +328,8 @@ def budgets_for(recording: Recording, budget_dir: str | Path) -> tuple[Budget, .
 
 
 def evaluate(recording: Recording, budgets: Iterable[Budget], over_seeds: bool = False) -> list[BudgetResult]:
-    """Judge every budget that applies to the recording's scenario and variant, in the given order,
+    """Judge every budget that applies to the recording's scenario, variant and DUT kind's features
+    (``recorded_features`` of its provenance ``dut``), in the given order,
     on what the run's completion allows (``judged_on_completion``). Statistical budgets (judged over
     seeds, ``Budget.over_seeds``) are left out: one run does not judge them. With ``over_seeds`` they
     are measured too (``hil sweep`` collects each seed's value; their per-run verdict means nothing)."""
@@ -327,8 +337,16 @@ def evaluate(recording: Recording, budgets: Iterable[Budget], over_seeds: bool =
     variant = recording.provenance.get("variant")
     run = Run(recording)
     done = recording.completion
-    return [judged_on_completion(evaluate_one(run, b), done) for b in applicable(budgets, scenario, variant)
-            if over_seeds or b.over_seeds is None]
+    features = recorded_features(recording.provenance["dut"])
+    return [judged_on_completion(evaluate_one(run, b), done)
+            for b in applicable(budgets, scenario, variant, features) if over_seeds or b.over_seeds is None]
+
+
+def recorded_features(dut: str) -> frozenset[str]:
+    """The features every DUT kind shares that records itself as ``dut`` (provenance ``dut``:
+    "crazyflie" for radio://, usb://, serial:// and rtt://); none for a name no kind records."""
+    kinds = [kind.features for kind in KINDS if kind.provenance == dut]
+    return frozenset.intersection(*kinds) if kinds else frozenset()
 
 
 def record_results(recorder: Recorder, t_ns: int, results: Iterable[BudgetResult]) -> None:

@@ -14,7 +14,9 @@ A budget file is an array of ``[[budget]]`` tables::
     over_seeds = { seeds = 20, statistic = "p95" }  # optional: judged by `hil sweep` on the statistic
                                                # of the seeds' values, never on one run
     applies_to = { scenario = "afc_converge" } # scenario: name, list of names or "*"; optional variant(s),
-                                               # each naming a scenario of fixtures/scenarios (a variant)
+                                               # each naming a scenario of fixtures/scenarios (a variant);
+                                               # optional dut_feature(s) of hil.dut.base.FEATURES: only
+                                               # on a DUT kind with all of them (e.g. "hardware")
     rationale = "why this limit"
     source = "where the number comes from"
 
@@ -31,7 +33,7 @@ import difflib
 import fnmatch
 import math
 import tomllib
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Collection, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from functools import cache
 from pathlib import Path
@@ -41,6 +43,7 @@ from emulator.errors import FixtureError
 from emulator.fixture import check_keys, integer, number, read_toml, text
 from emulator.scenario import Scenario, load_scenario
 from hil.budgets.metrics import AXES
+from hil.dut.base import FEATURES
 
 DEFAULT_BUDGET_DIR = Path(__file__).resolve().parents[2] / "fixtures" / "budgets"
 """The repository's budget files (fixtures/budgets)."""
@@ -98,6 +101,9 @@ METRICS: Mapping[str, MetricSpec] = {
     "position_recovery_time_s": MetricSpec(
         "s", "bench", 50, "from the window start until the position estimate's error is below threshold_m "
                           "and stays below", params=_RSE_PARAMS),
+    "stack_free_min_words": MetricSpec(
+        "words", "dut", 2, "smallest hil.stackFree reading (the Crazyflie app task's stack high-water mark, "
+                           "uxTaskGetStackHighWaterMark, in 4-byte words) in the window"),
 }
 """Every metric the evaluator knows. Parameter defaults: axes "xyz", threshold_m 0.10, hold_s none."""
 
@@ -142,13 +148,17 @@ class OverSeeds:
 
 @dataclass(frozen=True)
 class AppliesTo:
-    """Scenario and variant patterns (fnmatch; "*" = all) a budget is evaluated on."""
+    """Scenario and variant patterns (fnmatch; "*" = all) a budget is evaluated on, and the DUT
+    features (hil.dut.base.FEATURES) a run's DUT kind must have for it (none: any DUT)."""
 
     scenarios: tuple[str, ...]
     variants: tuple[str, ...] | None = None
+    dut_features: frozenset[str] = frozenset()
 
-    def matches(self, scenario: str, variant: str | None) -> bool:
+    def matches(self, scenario: str, variant: str | None, features: Collection[str] = ()) -> bool:
         if not any(fnmatch.fnmatchcase(scenario, p) for p in self.scenarios):
+            return False
+        if not self.dut_features <= set(features):
             return False
         if self.variants is None:
             return True
@@ -280,9 +290,11 @@ def load_budget_dir(
     return budgets
 
 
-def applicable(budgets: Iterable[Budget], scenario: str, variant: str | None) -> tuple[Budget, ...]:
-    """The budgets that apply to a run of ``scenario`` (and ``variant``)."""
-    return tuple(b for b in budgets if b.applies_to.matches(scenario, variant))
+def applicable(budgets: Iterable[Budget], scenario: str, variant: str | None,
+               features: Collection[str] = ()) -> tuple[Budget, ...]:
+    """The budgets that apply to a run of ``scenario`` (and ``variant``) on a DUT kind with
+    ``features`` (none given: only the budgets that ask for no DUT feature)."""
+    return tuple(b for b in budgets if b.applies_to.matches(scenario, variant, features))
 
 
 def _check_unique(budgets: Sequence[Budget]) -> None:
@@ -346,7 +358,7 @@ def _applies_to(path: str, at: str, value: object, runs: Runs) -> AppliesTo:
     """The scenario and variant patterns; each must name at least one scenario (and variant of one)."""
     if not isinstance(value, dict):
         raise FixtureError(path, at, "must be a table with scenario and optional variant")
-    check_keys(value, path, at, required=("scenario",), optional=("variant",))
+    check_keys(value, path, at, required=("scenario",), optional=("variant", "dut_feature"))
     scenarios = _patterns(path, f"{at}.scenario", value["scenario"])
     matched: list[str] = []
     for i, pattern in enumerate(scenarios):
@@ -362,7 +374,12 @@ def _applies_to(path: str, at: str, value: object, runs: Runs) -> AppliesTo:
             where = f"{at}.variant" if isinstance(value["variant"], str) else f"{at}.variant[{i}]"
             raise FixtureError(path, where, f"{pattern!r} names no variant of {', '.join(matched)}"
                                f"{_did_you_mean(pattern, known)}")
-    return AppliesTo(scenarios, variants)
+    features = _patterns(path, f"{at}.dut_feature", value["dut_feature"]) if "dut_feature" in value else ()
+    for i, feature in enumerate(features):
+        if feature not in FEATURES:
+            where = f"{at}.dut_feature" if isinstance(value["dut_feature"], str) else f"{at}.dut_feature[{i}]"
+            raise FixtureError(path, where, f"{feature!r} is not a DUT feature ({', '.join(FEATURES)})")
+    return AppliesTo(scenarios, variants, frozenset(features))
 
 
 def _did_you_mean(name: str, known: Iterable[str]) -> str:

@@ -462,8 +462,8 @@ def _run(command: list[str]) -> str:
 
 def report(budget: StackBudget, ways: Mapping[str, Way]) -> tuple[list[str], bool]:
     """The report lines (each task's bound, limit, deepest path, gaps) and whether every task holds."""
-    lines = [f"cf-app stack (static bound from -fcallgraph-info=su; context {budget.context} B: "
-             f"{budget.context_source.splitlines()[0]})"]
+    lines = [f"cf-app stack (static bound from -fcallgraph-info=su; context {budget.context} B per task "
+             "switch: [stack].context_source)"]
     machine: list[str] = []
     failures: list[str] = []
     good = True

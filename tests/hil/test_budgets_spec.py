@@ -42,7 +42,7 @@ def test_every_shipped_budget_loads_with_a_known_metric_rationale_and_source() -
     assert {p.name for p in DEFAULT_BUDGET_DIR.glob("*.toml")} == {
         "common.toml", "afc_converge.toml", "ral_drift.toml", "lps_static.toml", "rates_p2p_vs_hybrid.toml",
         "anchor_outage.toml", "late_anchor.toml", "clock_extremes.toml", "neighbour_silent.toml",
-        "p2p_burst_loss.toml", "nlos_obstacle.toml"}
+        "p2p_burst_loss.toml", "nlos_obstacle.toml", "hardware.toml"}
     assert len(budgets) >= 10
     for budget in budgets:
         assert budget.metric in METRICS
@@ -62,7 +62,8 @@ def test_every_budget_applies_to_a_real_scenario_and_variant() -> None:
             if not any(fnmatch.fnmatchcase(scenario.name, p) for p in budget.applies_to.scenarios):
                 continue
             variants = scenario.variants or ("base",)
-            matched += sum(budget.applies_to.matches(scenario.name, v) for v in variants)
+            features = budget.applies_to.dut_features
+            matched += sum(budget.applies_to.matches(scenario.name, v, features) for v in variants)
         assert matched, f"{budget.name} applies to no scenario/variant of fixtures/scenarios"
 
 
@@ -77,6 +78,19 @@ def test_applicable_selects_by_scenario_and_variant_pattern() -> None:
     assert "ral_drift.with_ral.rmse_after_drift" in with_ral
     assert "ral_drift.without_ral.rmse_after_drift" not in with_ral
     assert "common.setpoint_gap" in with_ral
+
+
+def test_a_hardware_budget_applies_only_to_a_dut_kind_with_the_feature() -> None:
+    budgets = load_budget_dir()
+    assert "hardware.app_stack_free" not in {b.name for b in applicable(budgets, "lps_static", "p1")}
+    sitl = {b.name for b in applicable(budgets, "lps_static", "p1", {"live", "lockstep", "sitl"})}
+    assert "hardware.app_stack_free" not in sitl
+    radio = {b.name for b in applicable(budgets, "ral_drift", "hw_with_ral", {"live", "hardware"})}
+    assert "hardware.app_stack_free" in radio and "common.setpoint_gap" in radio
+    (budget,) = [b for b in budgets if b.name == "hardware.app_stack_free"]
+    on_sitl = evaluate(Recording.open(FIXTURES / "pass_lps_static_p1.mcap"), [budget])
+    on_crazyflie = evaluate(Recording.open(FIXTURES / "fail_hardware.app_stack_free.mcap"), [budget])
+    assert on_sitl == [] and [r.value for r in on_crazyflie] == [200.0]
 
 
 def test_lps_static_is_judged_by_its_position_budget_alone() -> None:
@@ -122,6 +136,9 @@ BROKEN = [
      "budget[0].applies_to"),
     (_replace('applies_to = { scenario = "afc_converge" }', 'applies_to = { scenario = "a", mode = "p2p" }'),
      "budget[0].applies_to.mode"),
+    (_replace('applies_to = { scenario = "afc_converge" }',
+              'applies_to = { scenario = "afc_converge", dut_feature = "flying" }'),
+     "budget[0].applies_to.dut_feature"),
     (GOOD + GOOD, "name"),
     (GOOD + "\n[extra]\nx = 1\n", "extra"),
     ("# nothing\n", "budget"),
