@@ -12,7 +12,7 @@
 #                      docs/crazyflie.md §1.1)
 #   make cf-app-stack  each app task's static worst-case stack (the deepest call path in the .su/.ci
 #                      call graph of every object, plus the task-switch context) against the [stack]
-#                      section of the same file (hil/crazyflie/stack.py, docs/crazyflie.md §11)
+#                      section of the same file (hil/crazyflie/stack.py, docs/crazyflie.md §12)
 #   make cf-flash DUT=radio://…   flashes the core build with cflib's bootloader
 #                      (hil/crazyflie/flash.py, docs/crazyflie.md §1.6)
 #

@@ -23,7 +23,8 @@ ROOT = Path(__file__).resolve().parents[2]
 BUDGET = ROOT / "fixtures" / "budgets" / "crazyflie" / "size.toml"
 BUILD = ROOT / "build" / "crazyflie"
 WRAPS = ("spiExchange", "digitalRead", "digitalWrite", "commanderSetSetpoint",
-         "motorsSetRatio", "motorsBeep", "motorsTest", "motorsStop")
+         "motorsSetRatio", "motorsBeep", "motorsTest", "motorsStop",
+         "bmi088_get_gyro_data", "bmi088_get_accel_data")
 CONFIG = "CONFIG_APP_STACKSIZE=200\n"
 
 
