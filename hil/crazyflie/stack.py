@@ -28,7 +28,8 @@ tree is counted once, with the calls back into it from inside that tree left out
 ``dynamic`` frame GCC could not bound (``dynamic,bounded`` is bounded by GCC and listed); an
 indirect call in a reached function that the budget's ``[[stack.indirect]]`` does not resolve,
 either to the named functions it can reach or to a stated bound in bytes; an indirect call or a
-dynamic ``sub sp`` in a disassembled function.
+dynamic ``sub sp`` in a disassembled function. A ``dynamic`` frame is bounded by the budget's
+``[[stack.dynamic]]`` (bytes on top of GCC's fixed part), and listed.
 
 Budget format, in fixtures/budgets/crazyflie/size.toml (every problem is a FixtureError)::
 
@@ -47,6 +48,10 @@ Budget format, in fixtures/budgets/crazyflie/size.toml (every problem is a Fixtu
     rationale = "..."
     [[stack.cut]]
     function = "assertFail"        # calls back into it from inside its own call tree are not followed
+    rationale = "..."
+    [[stack.dynamic]]
+    function = "bmp3_get_regs"     # a dynamic frame (a variable-length array): GCC's fixed part plus
+    bound = 8                      # this many bytes at most
     rationale = "..."
 """
 
@@ -234,6 +239,8 @@ class StackBudget:
     indirect: Mapping[str, Indirect]
     cuts: Mapping[str, str]
     """Function -> why a call back into it from inside its own call tree is not followed."""
+    dynamic: Mapping[str, int] = field(default_factory=dict)
+    """Function with a dynamic frame -> the most its variable part takes (bytes)."""
 
 
 def load_stack_budget(path: str | Path) -> StackBudget:
@@ -243,7 +250,7 @@ def load_stack_budget(path: str | Path) -> StackBudget:
     if not isinstance(stack, dict):
         raise FixtureError(where, "stack", "must be a table")
     check_keys(stack, where, "stack", required=("context", "context_source", "task"),
-               optional=("indirect", "cut"))
+               optional=("indirect", "cut", "dynamic"))
     tasks: list[Task] = []
     for i, table in enumerate(_tables(stack["task"], where, "stack.task")):
         at = f"stack.task[{i}]"
@@ -280,8 +287,16 @@ def load_stack_budget(path: str | Path) -> StackBudget:
         check_keys(table, where, at, required=("function", "rationale"))
         function = text(table["function"], where, f"{at}.function")
         cuts[function] = text(table["rationale"], where, f"{at}.rationale")
+    dynamic: dict[str, int] = {}
+    for i, table in enumerate(_tables(stack.get("dynamic", []), where, "stack.dynamic")):
+        at = f"stack.dynamic[{i}]"
+        check_keys(table, where, at, required=("function", "bound", "rationale"))
+        text(table["rationale"], where, f"{at}.rationale")
+        function = text(table["function"], where, f"{at}.function")
+        dynamic[function] = integer(table["bound"], where, f"{at}.bound", 0, _MAX)
     return StackBudget(integer(stack["context"], where, "stack.context", 0, _MAX),
-                       text(stack["context_source"], where, "stack.context_source"), tasks, indirect, cuts)
+                       text(stack["context_source"], where, "stack.context_source"), tasks, indirect, cuts,
+                       dynamic)
 
 
 def _tables(value: object, where: str, at: str) -> list[dict[str, object]]:
@@ -309,8 +324,9 @@ class _Walk:
     its own, since its depths differ from the same functions' depths outside it."""
 
     def __init__(self, functions: Mapping[str, Function], image: Mapping[str, Function],
-                 indirect: Mapping[str, Indirect], cuts: Iterable[str]) -> None:
+                 indirect: Mapping[str, Indirect], cuts: Iterable[str], dynamic: Mapping[str, int]) -> None:
         self.functions = dict(functions)
+        self.dynamic = dynamic
         self.image = image
         self.indirect = indirect
         self.cuts = frozenset(cuts)
@@ -381,7 +397,12 @@ class _Walk:
             inside = inside | {function.name}
         if (inside, key) in self.memo:
             return self.memo[(inside, key)]
-        if function.qualifier == "dynamic":
+        frame = function.frame
+        if function.qualifier == "dynamic" and function.name in self.dynamic:
+            frame += self.dynamic[function.name]
+            self.notes.append(f"{function.name}: dynamic frame, {function.frame} B + at most "
+                              f"{self.dynamic[function.name]} B ([[stack.dynamic]])")
+        elif function.qualifier == "dynamic":
             self.gaps.append(f"{function.name} ({function.where}): a dynamic frame GCC cannot bound")
         elif function.qualifier == "dynamic,bounded":
             self.notes.append(f"{function.name}: dynamic frame, bounded by GCC at {function.frame} B")
@@ -399,15 +420,16 @@ class _Walk:
             if below[0] > best[0]:
                 best = below
         self.active.pop()
-        result = (function.frame + best[0], ((function.name, function.frame), *best[1]))
+        result = (frame + best[0], ((function.name, frame), *best[1]))
         self.memo[(inside, key)] = result
         return result
 
 
 def bound(functions: Mapping[str, Function], image: Mapping[str, Function], entry: str,
-          indirect: Mapping[str, Indirect], cuts: Iterable[str] = ()) -> Bound:
+          indirect: Mapping[str, Indirect], cuts: Iterable[str] = (), dynamic: Mapping[str, int] | None = None
+          ) -> Bound:
     """The deepest path from ``entry`` (a name as the budget gives it) and the gaps of its bound."""
-    walk = _Walk(functions, image, indirect, cuts)
+    walk = _Walk(functions, image, indirect, cuts, dynamic or {})
     key = walk.lookup(entry)
     if key is None:
         return Bound(0, (), (f"the entry {entry!r} is not in the image",), ())
@@ -476,7 +498,7 @@ def report(budget: StackBudget, ways: Mapping[str, Way]) -> tuple[list[str], boo
                              ".config  FAIL")
                 good = False
                 continue
-            result = bound(way.functions, way.image, task.entry, budget.indirect, budget.cuts)
+            result = bound(way.functions, way.image, task.entry, budget.indirect, budget.cuts, budget.dynamic)
             size = words * WORD
             limit = int(size * (1.0 - task.margin))
             total = result.depth + budget.context

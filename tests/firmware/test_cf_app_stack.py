@@ -5,8 +5,8 @@ Synthetic call graphs (.ci text as GCC 12's -fcallgraph-info=su writes it, objdu
 show the check fails on a too-deep path and names it, reports a recursion, an unresolved indirect
 call and an unbounded frame, follows --wrap as the final link does and reads library frames from the
 disassembly. Against the two cf2 builds (`make cf-app`, which make test runs before pytest): both
-ways hold their limit without a gap, and the indirect-call targets the budget names are still the
-only ones.
+ways hold their limits (the app task, and the sensors task the IMU wrappers run on) without a gap,
+and the indirect-call targets and bounded buffers the budget names still have the callers it says.
 """
 
 from __future__ import annotations
@@ -126,12 +126,15 @@ def test_an_unresolved_indirect_call_is_a_gap_and_the_budget_resolves_it() -> No
     assert "is not in the image" in gaps[0]
 
 
-def test_an_unbounded_dynamic_frame_is_a_gap_a_bounded_one_a_note() -> None:
+def test_an_unbounded_dynamic_frame_is_a_gap_unless_the_budget_bounds_it() -> None:
     unit = ci("task.c", [("static:entry", 8), ("vla", 24, "dynamic"), ("alloca", 32, "dynamic,bounded")],
               [("static:entry", "vla"), ("static:entry", "alloca")])
     result = cs.bound(way(unit).functions, {}, "task.c:entry", {})
     assert len(result.gaps) == 1 and "vla" in result.gaps[0] and "cannot bound" in result.gaps[0]
     assert any("alloca: dynamic frame, bounded by GCC at 32 B" in note for note in result.notes)
+    result = cs.bound(way(unit).functions, {}, "task.c:entry", {}, dynamic={"vla": 100})
+    assert result.gaps == () and result.depth == 8 + 24 + 100
+    assert result.path == (("task.c:entry", 8), ("vla", 124))
 
 
 def test_wrapped_calls_resolve_as_the_final_link_resolves_them() -> None:
@@ -203,7 +206,8 @@ def test_the_stack_size_comes_from_the_build_config_in_words() -> None:
 
 def test_the_budget_loads_and_rejects_an_ambiguous_entry(tmp_path: Path) -> None:
     loaded = cs.load_stack_budget(BUDGET)
-    assert [t.name for t in loaded.tasks] == ["app"] and loaded.context == 208
+    assert [t.name for t in loaded.tasks] == ["app", "sensors"] and loaded.context == 208
+    assert loaded.dynamic == {"bmi088_get_accel_regs": 8, "bmp3_get_regs": 8}
     assert "assertFail" in loaded.cuts
     bad = tmp_path / "size.toml"
     bad.write_text(BUDGET.read_text().replace('targets = ["link_task.c:emit"]',
@@ -239,3 +243,28 @@ def test_the_named_indirect_targets_are_the_only_ones(built: dict[str, cs.Way]) 
         assert callers == {"appMain"}, name
         clock = {f.name for f in build.functions.values() if "fc_set_exec_clock" in f.calls}
         assert clock == ({"app_glue_init"} if name == "core" else set()), name
+        assert not any("eventTriggerRegisterCallback" in f.calls for f in build.functions.values()), name
+        assert "spi_burst_read" not in build.image, name  # the SPI BMI088 driver is not linked
+
+
+def reached(build: cs.Way, entry: str) -> set[str]:
+    """Every function the direct calls reach from ``entry`` (keys)."""
+    keys = [k for k, f in build.functions.items() if f.name == entry]
+    seen: set[str] = set()
+    while keys:
+        key = keys.pop()
+        if key not in seen and key in build.functions:
+            seen.add(key)
+            keys.extend(build.functions[key].calls)
+    return seen
+
+
+def test_the_bounded_buffers_have_the_callers_the_budget_says(built: dict[str, cs.Way]) -> None:
+    """[[stack.dynamic]] bounds two variable-length buffers by what their callers on the sensors
+    task read (6 bytes each): that holds only while these are their only callers there."""
+    for name, build in built.items():
+        on_task = reached(build, "sensors_bmi088_bmp3xx.c:sensorsTask")
+        for callee, caller in (("bmi088_get_accel_regs", "bmi088_get_accel_data"),
+                               ("bmp3_get_regs", "bmp3_get_sensor_data")):
+            callers = {build.functions[k].name for k in on_task if callee in build.functions[k].calls}
+            assert callers == {caller}, (name, callee, callers)
