@@ -10,10 +10,10 @@
 #   make cf-app-size   both ELFs against fixtures/budgets/crazyflie/size.toml (flash, static RAM,
 #                      CCM; the stock image leaves 552 B of CCM and about 36 KB of RAM,
 #                      docs/crazyflie.md §1.1)
-#   make cf-app-stack  the static worst-case stack of the app task and of the sensors task the IMU
-#                      wrappers run on (the deepest path in the .su/.ci call graph of every object,
-#                      plus the task-switch context) against the [stack] section of the same file
-#                      (hil/crazyflie/stack.py, docs/crazyflie.md §12)
+#   make cf-app-stack  the static worst-case stack of the app task and of the sensors and Loco deck
+#                      tasks the app's wrappers run on (the deepest path in the .su/.ci call graph of
+#                      every object, plus the task-switch context) against the [stack] section of
+#                      the same file (hil/crazyflie/stack.py, docs/crazyflie.md §12)
 #   make cf-flash DUT=radio://…   flashes the core build with cflib's bootloader
 #                      (hil/crazyflie/flash.py, docs/crazyflie.md §1.6)
 #

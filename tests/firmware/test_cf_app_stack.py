@@ -5,8 +5,9 @@ Synthetic call graphs (.ci text as GCC 12's -fcallgraph-info=su writes it, objdu
 show the check fails on a too-deep path and names it, reports a recursion, an unresolved indirect
 call and an unbounded frame, follows --wrap as the final link does and reads library frames from the
 disassembly. Against the two cf2 builds (`make cf-app`, which make test runs before pytest): both
-ways hold their limits (the app task, and the sensors task the IMU wrappers run on) without a gap,
-and the indirect-call targets and bounded buffers the budget names still have the callers it says.
+ways hold their limits (the app task; the sensors and Loco deck tasks the app's wrappers run on)
+without a gap, and the indirect-call targets and bounded buffers the budget names still have the
+callers it says.
 """
 
 from __future__ import annotations
@@ -206,7 +207,7 @@ def test_the_stack_size_comes_from_the_build_config_in_words() -> None:
 
 def test_the_budget_loads_and_rejects_an_ambiguous_entry(tmp_path: Path) -> None:
     loaded = cs.load_stack_budget(BUDGET)
-    assert [t.name for t in loaded.tasks] == ["app", "sensors"] and loaded.context == 208
+    assert [t.name for t in loaded.tasks] == ["app", "sensors", "lps"] and loaded.context == 208
     assert loaded.dynamic == {"bmi088_get_accel_regs": 8, "bmp3_get_regs": 8}
     assert "assertFail" in loaded.cuts
     bad = tmp_path / "size.toml"
@@ -245,6 +246,11 @@ def test_the_named_indirect_targets_are_the_only_ones(built: dict[str, cs.Way]) 
         assert clock == ({"app_glue_init"} if name == "core" else set()), name
         assert not any("eventTriggerRegisterCallback" in f.calls for f in build.functions.values()), name
         assert "spi_burst_read" not in build.image, name  # the SPI BMI088 driver is not linked
+        attach = {f.name.partition(":")[0] for f in build.functions.values()
+                  if any(c.startswith("dwAttach") and c.endswith("Handler") for c in f.calls)}
+        assert attach == {"locodeck.c"}, name
+        engine = {f.name for f in build.functions.values() if "tdoaEngineInit" in f.calls}
+        assert engine == {"lpsTdoa2Tag.c:Initialize", "lpsTdoa3Tag.c:Initialize"}, name
 
 
 def reached(build: cs.Way, entry: str) -> set[str]:
