@@ -7,8 +7,10 @@ bodies with the published mass, inertia, thrust, torque and drag constants, firs
 flown by Bitcraze's own ``controllerPid`` and quadrotor power distribution compiled from the pinned
 crazyflie-firmware, at the firmware's rates (1 kHz stabilizer tick, attitude 500 Hz, position
 100 Hz). Each body keeps its own copy of the controller's static state, so bodies never share it.
-The controller is fed the body's true state as its estimate (the real drone's acts on its Kalman
-estimate): a documented simplification.
+The controller flies on an estimate: the true state with :attr:`Bodies.est_errors` added to its
+position and velocity (0, the true state, unless the caller sets it: :mod:`hil.flight` sets the DUT's from its
+own Kalman estimate; the emulated agents' laws already command from their estimates,
+:mod:`emulator.neighbours`).
 
 :class:`Bodies` is a batch stepped by one C call for all its bodies (the emulated neighbours);
 the DUT's body is a batch of one (:mod:`hil.flight`). ``[swarm]`` in a scenario chooses the plant
@@ -30,6 +32,12 @@ from emulator.types import FloatArray
 
 PlantKind = Literal["flying", "ideal"]
 PLANT_KINDS: Final = ("flying", "ideal")
+Feedback = Literal["estimate", "true"]
+FEEDBACKS: Final = ("estimate", "true")
+"""What the controllers fly on (``[swarm] feedback``): "estimate", as on a real Crazyflie (the DUT's
+body on the DUT's own Kalman estimate, hil.flight; the emulated agents on truth plus
+emulator.neighbours.LPS_ESTIMATE_ERROR unless ``[neighbours]`` sets their error), or "true", the true
+state (estimate errors 0 unless ``[neighbours]`` sets them: fast unit tests)."""
 TICK_S: Final = 0.001
 """The controller tick (Bitcraze's RATE_MAIN_LOOP, 1 kHz)."""
 HOVER, VELOCITY, VELOCITY_ZHOLD = 0, 1, 2
@@ -96,7 +104,7 @@ def library() -> ctypes.CDLL:
     lib.plant_body_size.restype = _U32
     lib.plant_ctl_state_size.restype = _U32
     lib.plant_init.argtypes = [_P, _P, ctypes.c_uint64]
-    lib.plant_step.argtypes = [_P, _U32, _U32, _P, _P, _P, _P, _U32, _P, _P]
+    lib.plant_step.argtypes = [_P, _U32, _U32, _P, _P, _P, _P, _P, _U32, _P, _P]
     lib.plant_get.argtypes = [_P, _U32, _P]
     if lib.plant_ctl_state_size() == 0:
         raise RuntimeError(f"{LIBRARY}: Bitcraze's controller state does not fit PLANT_CTL_STATE_MAX")
@@ -106,9 +114,11 @@ def library() -> ctypes.CDLL:
 class Bodies:
     """``n`` flying bodies stepped together (every body's propeller wash acts on the others).
 
-    Their setpoints are :attr:`modes` and :attr:`setpoints` (n x 3), read at every :meth:`step`:
-    write them in place or with :meth:`command`. Calls pass preallocated buffers by address (the
-    swarm steps every 5 ms)."""
+    Their setpoints are :attr:`modes` and :attr:`setpoints` (n x 3), and the errors of the estimates
+    their controllers fly on :attr:`est_errors` (n x 6: position estimate minus true position, m,
+    then velocity estimate minus true velocity, m/s; zero at the start), all read at every
+    :meth:`step`: write them in place or with :meth:`command`. Calls pass preallocated buffers by
+    address (the swarm steps every 5 ms)."""
 
     def __init__(self, starts: FloatArray, seeds: list[int], disturbance: Disturbance) -> None:
         lib = library()
@@ -125,6 +135,7 @@ class Bodies:
         self._disturbance = _Disturbance(*(getattr(disturbance, name) for name in _FIELDS))
         self.modes = np.full(self.n, HOVER, dtype=np.int32)
         self.setpoints = start.copy()
+        self.est_errors = np.zeros((self.n, 6))
         self._out = np.zeros((self.n, ROW))
         self.tick = 0
         """Ticks stepped since the start."""
@@ -132,7 +143,8 @@ class Bodies:
 
     def _addresses(self) -> None:
         self._args = (ctypes.addressof(self._buffer), self.n, ctypes.addressof(self._disturbance),
-                      self.modes.ctypes.data, self.setpoints.ctypes.data, self._out.ctypes.data)
+                      self.modes.ctypes.data, self.setpoints.ctypes.data, self.est_errors.ctypes.data,
+                      self._out.ctypes.data)
 
     def copy(self) -> Bodies:
         """An independent copy (controller state, noise generator, setpoints and all)."""
@@ -141,6 +153,7 @@ class Bodies:
         other._buffer = ctypes.create_string_buffer(self._buffer.raw, len(self._buffer))
         other._disturbance = _Disturbance.from_buffer_copy(self._disturbance)
         other.modes, other.setpoints, other._out = self.modes.copy(), self.setpoints.copy(), self._out.copy()
+        other.est_errors = self.est_errors.copy()
         other._addresses()
         return other
 
@@ -157,9 +170,9 @@ class Bodies:
         acts on these; ``trace`` (ticks x n x ROW, C-contiguous), if given, receives the states after
         each tick."""
         if ticks > 0:
-            body, n, disturbance, modes, setpoints, out = self._args
+            body, n, disturbance, modes, setpoints, errors, out = self._args
             ns = 0 if sources is None else len(sources)
-            library().plant_step(body, n, ticks, disturbance, modes, setpoints,
+            library().plant_step(body, n, ticks, disturbance, modes, setpoints, errors,
                                  None if ns == 0 or sources is None else sources.ctypes.data, ns,
                                  None if trace is None else trace.ctypes.data, out)
             self.tick += ticks
@@ -172,5 +185,5 @@ class Bodies:
         return out
 
 
-__all__ = ["HOVER", "LIBRARY", "PLANT_KINDS", "ROW", "TICK_S", "VELOCITY", "VELOCITY_ZHOLD", "Bodies",
-           "Disturbance", "PlantKind", "library"]
+__all__ = ["FEEDBACKS", "HOVER", "LIBRARY", "PLANT_KINDS", "ROW", "TICK_S", "VELOCITY", "VELOCITY_ZHOLD",
+           "Bodies", "Disturbance", "Feedback", "PlantKind", "library"]

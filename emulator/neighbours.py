@@ -14,8 +14,10 @@ Each emulated agent is a thesis non-DUT drone: it runs plain AFC (no RAL) on wha
   held over each step; or, with ``flight`` (the scenario's flying plant), each agent is a Crazyflie
   rigid body (:mod:`emulator.flight`) whose Bitcraze controller is given the command as a world
   velocity setpoint, all agents stepped by one native call per step (the DUT's body washes them).
-  The estimate each agent flies on and broadcasts is truth plus a Gauss-Markov error (std
-  ``estimate_noise_m``, correlation time ``estimate_tau_s``; 0 = white).
+  The estimate each agent flies on and broadcasts is truth plus a Gauss-Markov error about a
+  constant offset of its own (std ``estimate_noise_m``, correlation time ``estimate_tau_s``, 0 =
+  white; the offset's std ``estimate_bias_m``): the scenarios' default is :data:`LPS_ESTIMATE_ERROR`,
+  measured on the DUT's own Kalman estimate.
 * Time: integration steps end on multiples of ``dt_s`` and on every event/engage time, whatever the
   pattern of ``step_to`` calls; a reception counts from the first step that starts at or after
   its time (so the trajectory does not depend on when the world calls ``step_to`` or ``hear``, as
@@ -61,22 +63,40 @@ class SwarmParams:
     leader_vmax: float = 1.1
     """Per-axis velocity clip of that position loop, m/s."""
     estimate_noise_m: float = 0.0
-    """Standard deviation of each axis of the position-estimate error."""
+    """Standard deviation of each axis of the position-estimate error about its offset."""
     estimate_tau_s: float = 0.5
     """Correlation time of the estimate error (0 = white, redrawn every step)."""
+    estimate_bias_m: float = 0.0
+    """Standard deviation of each axis of an agent's constant estimate offset (drawn once per agent
+    from the run's seed: LPS's pose-dependent bias, about constant while an agent holds its place)."""
     engage_s: float = 0.0
     """Agents hover above their start until this time, then run the formation."""
     dt_s: float = 0.005
     """Integration step."""
 
     def __post_init__(self) -> None:
-        for name in ("tau_s", "leader_kp", "leader_vmax", "estimate_noise_m", "estimate_tau_s", "engage_s",
-                     "dt_s"):
+        for name in ("tau_s", "leader_kp", "leader_vmax", "estimate_noise_m", "estimate_tau_s",
+                     "estimate_bias_m", "engage_s", "dt_s"):
             value = getattr(self, name)
             positive = name in ("leader_kp", "leader_vmax", "dt_s")
             if not math.isfinite(value) or value < 0.0 or (positive and value == 0.0):
                 need = "positive" if positive else "non-negative"
                 raise ValueError(f"{name}: must be {need} and finite, got {value}")
+
+
+LPS_ESTIMATE_ERROR: Final = {"estimate_bias_m": 0.046, "estimate_noise_m": 0.028, "estimate_tau_s": 0.95}
+"""The emulated agents' estimate error in a scenario by default (``[swarm] feedback = "estimate"``,
+emulator.scenario), measured on the DUT's own estimate: Bitcraze's Kalman filter in cf-sitl with the
+calibrated channel, ``stateEstimate`` minus the truth (the ``state`` log block at its DUT times, the
+DUT's ``/truth`` interpolated there, after 5 s) in the five flying 8-anchor recordings of ``make
+record`` at 70276c6 (ral_drift with and without RAL, afc_converge, neighbour_silent, p2p_burst_loss;
+``pytest tests/hil/test_estimate_error.py -s`` prints these numbers). Per run and axis the error is a
+constant offset plus a fluctuation: the offsets' rms over runs and axes 0.046 m (x 0.030, y 0.059,
+z 0.043), the fluctuation's std 0.028 m (x 0.029, y 0.029, z 0.025), its 1/e autocorrelation time a
+median 0.95 s (0.60-1.25 s, one z at 5.3 s). The DUT's velocity estimate errs by 0.070 m/s std in x, y
+(0.011 in z), correlated over 0.9 s (one ral_drift run with stateEstimate.vx/vy/vz logged): not
+modelled here, as the agents' laws command velocities and their bodies track them on the true
+velocity."""
 
 
 @dataclass(frozen=True)
@@ -101,12 +121,13 @@ class _Body:
     """One agent's true position and velocity at the end of the last step and its estimate error
     (native floats when compiled: a step updates them without boxing a float)."""
 
-    __slots__ = ("ex", "ey", "ez", "px", "py", "pz", "vx", "vy", "vz")
+    __slots__ = ("bx", "by", "bz", "ex", "ey", "ez", "px", "py", "pz", "vx", "vy", "vz")
 
-    def __init__(self, position: Sequence[float], error: Sequence[float]) -> None:
+    def __init__(self, position: Sequence[float], error: Sequence[float], bias: Sequence[float]) -> None:
         self.px, self.py, self.pz = position[0], position[1], position[2]
         self.vx = self.vy = self.vz = 0.0
-        self.ex, self.ey, self.ez = error[0], error[1], error[2]
+        self.bx, self.by, self.bz = bias[0], bias[1], bias[2]
+        self.ex, self.ey, self.ez = bias[0] + error[0], bias[1] + error[1], bias[2] + error[2]
 
 
 class _Heard:
@@ -148,7 +169,10 @@ class Swarm:
         self._n, self._d, self._rng = n, d, rng
         self._dut = -1 if dut_index is None else dut_index
         errors = (rng.standard_normal((n, 3)) * params.estimate_noise_m).tolist()
-        self._bodies = [_Body(at, error) for at, error in zip(start.tolist(), errors, strict=True)]
+        biases = (rng.standard_normal((n, 3)) * params.estimate_bias_m).tolist() if params.estimate_bias_m \
+            else [[0.0] * 3] * n
+        self._bodies = [_Body(at, error, bias)
+                        for at, error, bias in zip(start.tolist(), errors, biases, strict=True)]
         """True positions and velocities at the end of the last step, and the estimate errors: what each
         agent flies on and broadcasts is position + error."""
         self._flying: Bodies | None = None
@@ -298,9 +322,9 @@ class Swarm:
             else:
                 noise, at = (kick * self._rng.standard_normal(3 * self._n)).tolist(), 0
             for b in bodies:
-                b.ex = b.ex * memory + noise[at]
-                b.ey = b.ey * memory + noise[at + 1]
-                b.ez = b.ez * memory + noise[at + 2]
+                b.ex = b.bx + (b.ex - b.bx) * memory + noise[at]
+                b.ey = b.by + (b.ey - b.by) * memory + noise[at + 1]
+                b.ez = b.bz + (b.ez - b.bz) * memory + noise[at + 2]
                 at += 3
 
     def _fly(self, t_s: float) -> None:
@@ -452,4 +476,4 @@ def _finite(value: float) -> bool:
     return not (math.isinf(value) or math.isnan(value))
 
 
-__all__ = ["AgentEvent", "EventKind", "Swarm", "SwarmParams"]
+__all__ = ["LPS_ESTIMATE_ERROR", "AgentEvent", "EventKind", "Swarm", "SwarmParams"]

@@ -21,8 +21,11 @@ DUT its body state for the IMU, PLANT_STATE of firmware/LINK_FRAMES.md §4).
 SwarmParams) - the emulated agents' dynamics (with the ideal plant: their velocity lag).
 
 ``[swarm]``: ``plant`` ("flying", the default: every drone a Crazyflie rigid body flown by Bitcraze's
-controller, :mod:`emulator.flight`; "ideal": the first-order velocity tracker) and the
-:class:`emulator.flight.Disturbance` fields (all optional).
+controller, :mod:`emulator.flight`; "ideal": the first-order velocity tracker), ``feedback``
+("estimate", the default: the controllers fly on estimates, the DUT's body on the DUT's own and the
+emulated agents on the measured :data:`emulator.neighbours.LPS_ESTIMATE_ERROR`, which then fills the
+``[neighbours]`` estimate fields a file leaves out; "true": on the true state,
+:data:`emulator.flight.FEEDBACKS`) and the :class:`emulator.flight.Disturbance` fields (all optional).
 
 ``[p2p]``: how emulated agents broadcast: ``policy`` "rate" (every ``1 / rate_hz`` s, each period
 drawn uniformly within +-``jitter_s``) or "thesis" (like the fork: try on every radio event,
@@ -65,9 +68,9 @@ from emulator.device import DeviceId, agent_name
 from emulator.errors import FixtureError
 from emulator.faults import FAULT_KINDS, AnchorPower, AnchorPowerKind, Faults, P2pLoss
 from emulator.fixture import check_keys, integer, number, read_fixture, text, vector
-from emulator.flight import PLANT_KINDS, Disturbance, PlantKind
+from emulator.flight import FEEDBACKS, PLANT_KINDS, Disturbance, Feedback, PlantKind
 from emulator.formation import Formation, load_formation
-from emulator.neighbours import AgentEvent, EventKind, SwarmParams
+from emulator.neighbours import LPS_ESTIMATE_ERROR, AgentEvent, EventKind, SwarmParams
 from emulator.propagation import MATERIALS, Obstacle
 from emulator.types import Vec3
 
@@ -141,6 +144,8 @@ class Scenario:
     emulator.flight) or "ideal" (the first-order velocity tracker, for fast unit tests)."""
     disturbance: Disturbance = dataclasses.field(default_factory=Disturbance)
     """The flying plant's seeded disturbances."""
+    feedback: Feedback = "estimate"
+    """What the controllers fly on (emulator.flight.FEEDBACKS)."""
 
     def agent_name(self, index: int) -> str:
         """Device name of formation agent ``index``."""
@@ -220,7 +225,8 @@ def _build(data: Mapping[str, Any], path: str, variant: str | None, names: tuple
     dut = _dut(_table(data["dut"], path, "dut"), path, formation, starts, duration)
     starts = tuple(dut.start if i == dut.index else p for i, p in enumerate(starts))
     present = _present(data.get("agents"), path, formation, dut.index)
-    swarm = _swarm(_table(data.get("neighbours", {}), path, "neighbours"), path)
+    plant, feedback, disturbance = _plant(_table(data.get("swarm", {}), path, "swarm"), path)
+    swarm = _swarm(_table(data.get("neighbours", {}), path, "neighbours"), path, feedback)
     p2p = _p2p(_table(data.get("p2p", {}), path, "p2p"), path)
     channel = ChannelParams.from_table(_table(data.get("channel", {}), path, "channel"), path)
     clocks_table = dict(_table(data.get("clocks", {}), path, "clocks"))
@@ -230,9 +236,9 @@ def _build(data: Mapping[str, Any], path: str, variant: str | None, names: tuple
     faults = dataclasses.replace(faults, clock_drift_ppm=_pinned_drifts(pinned, path, clocks, anchors,
                                                                         formation, present))
     obstacles = _obstacles(data.get("obstacle", []), path)
-    plant, disturbance = _plant(_table(data.get("swarm", {}), path, "swarm"), path)
     return Scenario(name, description, path, variant, names, seed, duration, anchors, formation, starts,
-                    present, dut, swarm, p2p, channel, clocks, events, faults, obstacles, plant, disturbance)
+                    present, dut, swarm, p2p, channel, clocks, events, faults, obstacles, plant, disturbance,
+                    feedback)
 
 
 def _load_named(loader: Any, value: object, path: str, where: str) -> Any:
@@ -352,14 +358,18 @@ def _present(value: object, path: str, formation: Formation, dut_index: int) -> 
     return tuple(sorted(present))
 
 
-def _swarm(table: dict[str, Any], path: str) -> SwarmParams:
-    return _numbers_dataclass(SwarmParams, table, path, "neighbours")
+def _swarm(table: dict[str, Any], path: str, feedback: Feedback) -> SwarmParams:
+    """``[neighbours]``; with feedback "estimate" the estimate fields it leaves out are the measured
+    LPS_ESTIMATE_ERROR."""
+    defaults = LPS_ESTIMATE_ERROR if feedback == "estimate" else {}
+    return _numbers_dataclass(SwarmParams, {**defaults, **table}, path, "neighbours")
 
 
-def _plant(table: dict[str, Any], path: str) -> tuple[PlantKind, Disturbance]:
+def _plant(table: dict[str, Any], path: str) -> tuple[PlantKind, Feedback, Disturbance]:
     rest = dict(table)
     plant = cast(PlantKind, _choice(rest.pop("plant", "flying"), path, "swarm.plant", PLANT_KINDS))
-    return plant, _numbers_dataclass(Disturbance, rest, path, "swarm")
+    feedback = cast(Feedback, _choice(rest.pop("feedback", "estimate"), path, "swarm.feedback", FEEDBACKS))
+    return plant, feedback, _numbers_dataclass(Disturbance, rest, path, "swarm")
 
 
 def _p2p(table: dict[str, Any], path: str) -> P2pSpec:

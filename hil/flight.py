@@ -2,6 +2,23 @@
 """The DUT's flying body: a Crazyflie 2.1 rigid body flown by Bitcraze's controller
 (:mod:`emulator.flight`), a :class:`hil.plant.Body` like the ideal :class:`hil.plant.Plant`.
 
+Bitcraze's controller flies on the DUT's own estimate (``feedback = "estimate"``, the scenarios'
+default), as on a real Crazyflie, where ``controllerPid`` acts on the Kalman estimate, so the truth
+is off by what LPS gets wrong. Each ``stateEstimate`` sample the DUT logs (x, y, z in the ``state``
+block; vx, vy, vz in the ``velocity`` block, in lockstep only: a real-time link has no room for it,
+hil.runner.bench_log_blocks) gives the estimate's error, the sample minus the body's true state at
+the sample's own DUT time, and the controller flies on the true state plus that error from the first
+tick at or after the bench time the sample was delivered, held until the next sample. Holding the
+error, not the estimate, is the honest treatment of the sample's age: between its updates the real
+filter moves its estimate with the body (IMU prediction at 100 Hz), so the error changes slowly
+(correlated over about 1 s, emulator.neighbours.LPS_ESTIMATE_ERROR) where a held estimate would lag
+the body by its speed times the age (up to 10 ms in lockstep, 20 ms in real time). Attitude and body
+rates are the true ones: in a cf-sitl ral_drift run (seed 20250537, stabilizer.roll/pitch logged at
+100 Hz against the body's attitude) the estimate's roll and pitch err by 0.32 and 0.34 degrees std
+(means below 0.15 degrees), a lateral acceleration error of 0.06 m/s^2 the velocity loop absorbs,
+against 0.78 degrees of true tilt. Before the first sample, and with ``feedback = "true"``, the
+controller flies on the true state.
+
 Setpoints are read as the ideal plant reads them: before ``engage_s`` and before the first
 setpoint the controller holds the hover point above the start (the formation's altitude when
 d = 2); a POSITION setpoint is an absolute position; a VELOCITY setpoint is a world velocity, with
@@ -19,12 +36,12 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
 from emulator.channel import Purpose, generator
-from emulator.flight import HOVER, ROW, TICK_S, VELOCITY, VELOCITY_ZHOLD, Bodies, Disturbance
+from emulator.flight import HOVER, ROW, TICK_S, VELOCITY, VELOCITY_ZHOLD, Bodies, Disturbance, Feedback
 from emulator.scenario import Scenario
 from emulator.types import FloatArray, Vec3
 from hil.link import frames as lf
@@ -38,14 +55,19 @@ so the commit adopts it."""
 _DUT_KEY = 0xD0
 """Spawn key of the DUT body's seed under Purpose.SWARM (the world's swarm generator has none)."""
 Command = tuple[int, Vec3]
-"""A plant setpoint: mode (emulator.flight HOVER, VELOCITY, VELOCITY_ZHOLD) and three values."""
+"""A plant input: a setpoint, mode (emulator.flight HOVER, VELOCITY, VELOCITY_ZHOLD) and three values,
+or an estimate error, :data:`_POSITION_ERROR` or :data:`_VELOCITY_ERROR` and the error."""
+_POSITION_ERROR, _VELOCITY_ERROR = -1, -2
+ESTIMATE_POSITION = ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z")
+ESTIMATE_VELOCITY = ("stateEstimate.vx", "stateEstimate.vy", "stateEstimate.vz")
+"""The DUT's log variables the controller's estimate comes from."""
 
 
 class FlyingPlant:
     """True state of the DUT's flying body (world frame)."""
 
     def __init__(self, start: Sequence[float], altitude: float, d: int, engage_s: float, seed: int,
-                 disturbance: Disturbance) -> None:
+                 disturbance: Disturbance, feedback: Feedback = "estimate") -> None:
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
             raise ValueError(f"start: must be 3 finite numbers, got {start}")
         self._engage_k = max(0, math.ceil(engage_s / TICK_S - _EPS))
@@ -67,6 +89,9 @@ class FlyingPlant:
         self._ahead_current = self._current
         self.applied = 0
         """Setpoints that took effect (the ones before engage_s are ignored, as the pilot holds the DUT)."""
+        self._feedback = feedback
+        self.estimates = 0
+        """Estimate samples taken (with feedback "estimate"; a sample older than the kept ticks is not)."""
 
     @property
     def committed_s(self) -> float:
@@ -78,10 +103,37 @@ class FlyingPlant:
             raise ValueError(f"t_s: {t_s} is before the committed time {self.committed_s}")
         if not all(math.isfinite(v) for v in setpoint.v):
             raise ValueError(f"setpoint {setpoint.sp_seq}: non-finite components {setpoint.v}")
-        k = max(self._engage_k, math.ceil(t_s / TICK_S - _EPS))
-        self._pending.append((k, _command(setpoint)))
+        self._input(max(self._engage_k, math.ceil(t_s / TICK_S - _EPS)), _command(setpoint))
+
+    def estimate(self, t_s: float, sample_s: float, values: Mapping[str, float]) -> None:
+        """A log sample of the DUT taken at bench time ``sample_s`` (its DUT time), delivered at
+        ``t_s``: its :data:`ESTIMATE_POSITION` and :data:`ESTIMATE_VELOCITY` values, where present,
+        give the estimate error the controller flies with (no effect with feedback "true")."""
+        if self._feedback == "true":
+            return
+        wanted = [(kind, names) for kind, names in ((_POSITION_ERROR, ESTIMATE_POSITION),
+                                                    (_VELOCITY_ERROR, ESTIMATE_VELOCITY))
+                  if all(math.isfinite(values.get(name, math.nan)) for name in names)]
+        at_s = min(sample_s, t_s)  # a sample is never from after its delivery
+        if not wanted or math.floor(max(0.0, at_s) / TICK_S + _EPS) < self._oldest:
+            return
+        k = math.ceil(t_s / TICK_S - _EPS)
+        truth = self.state(at_s)
+        for kind, names in wanted:
+            true = truth[0] if kind == _POSITION_ERROR else truth[1]
+            error = (values[names[0]] - true[0], values[names[1]] - true[1], values[names[2]] - true[2])
+            self._input(k, (kind, error))
+        self.estimates += 1
+
+    def _input(self, k: int, command: Command) -> None:
+        """``command`` takes effect from tick ``k`` (>= the committed one); the pending inputs stay in
+        tick order (a setpoint before engage_s waits for it, estimates do not)."""
+        at = len(self._pending)
+        while at > 0 and self._pending[at - 1][0] > k:
+            at -= 1
+        self._pending.insert(at, (k, command))
         if self._ahead_body is not None and self._ahead_body.tick > k:
-            self._ahead_body = None  # the prediction flew past the tick this setpoint takes effect
+            self._ahead_body = None  # the prediction flew past the tick this input takes effect
             self._ahead = []
 
     def commit(self, t_s: float) -> None:
@@ -97,8 +149,7 @@ class FlyingPlant:
             rows, self._ahead = self._ahead, []
             self._body, self._current, self._ahead_body = predicted, self._ahead_current, None
             while self._pending and self._pending[0][0] < target:
-                self._pending.popleft()
-                self.applied += 1
+                self.applied += self._pending.popleft()[1][0] >= 0
         else:
             trace, self._current, switched = _fly(self._body, target, self._pending, self._current)
             self.applied += switched
@@ -162,20 +213,26 @@ def dut_body(scenario: Scenario, seed: int) -> Body:
     if sc.plant == "ideal":
         return Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s)
     return FlyingPlant(sc.dut.start, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s,
-                       int(generator(seed, Purpose.SWARM, _DUT_KEY).integers(2**63)), sc.disturbance)
+                       int(generator(seed, Purpose.SWARM, _DUT_KEY).integers(2**63)), sc.disturbance,
+                       sc.feedback)
 
 
 def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current: Command
          ) -> tuple[FloatArray, Command, int]:
-    """Fly ``body`` to tick ``target``, switching to each pending setpoint as it falls due (popped);
+    """Fly ``body`` to tick ``target``, switching to each pending input as it falls due (popped);
     (the state after each tick flown, the setpoint held at the end, setpoints switched to)."""
     trace = np.zeros((target - body.tick, 1, ROW))
     done = switched = 0
     while body.tick < target:
         while pending and pending[0][0] <= body.tick:
-            current = pending.popleft()[1]
-            body.modes[0] = current[0]
-            body.setpoints[0] = current[1]
+            mode, values = pending.popleft()[1]
+            if mode < 0:  # an estimate error
+                at = 0 if mode == _POSITION_ERROR else 3
+                body.est_errors[0, at:at + 3] = values
+                continue
+            current = (mode, values)
+            body.modes[0] = mode
+            body.setpoints[0] = values
             switched += 1
         stop = min(target, pending[0][0]) if pending else target
         ticks = stop - body.tick
@@ -193,4 +250,4 @@ def _command(setpoint: lf.Setpoint) -> Command:
     return VELOCITY, v
 
 
-__all__ = ["FlyingPlant", "dut_body"]
+__all__ = ["ESTIMATE_POSITION", "ESTIMATE_VELOCITY", "FlyingPlant", "dut_body"]

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
@@ -91,6 +91,8 @@ class Body(Protocol):
     def position(self, t_s: float) -> Vec3: ...
 
     def body(self, t_s: float) -> BodyState: ...
+
+    def estimate(self, t_s: float, sample_s: float, values: Mapping[str, float]) -> None: ...
 
 
 class BodySampler:
@@ -210,6 +212,10 @@ class Plant:
         acc: Vec3 = ((0.0, 0.0, 0.0) if tau <= 0.0 else
                      ((command[0] - vel[0]) / tau, (command[1] - vel[1]) / tau, (command[2] - vel[2]) / tau))
         return BodyState(t, pos, vel, acc, LEVEL, (0.0, 0.0, 0.0))
+
+    def estimate(self, t_s: float, sample_s: float, values: Mapping[str, float]) -> None:
+        """A log sample of the DUT (hil.flight.FlyingPlant flies on its estimate): this tracker has no
+        controller to feed, it follows the setpoints on the true state."""
 
     def _predicted(self, k: int) -> tuple[Vec3, Vec3, Vec3]:
         """(position, velocity, command held) of step ``k`` >= the committed one, predicted with the

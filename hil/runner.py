@@ -82,9 +82,11 @@ LOG_BLOCKS: LogBlocks = {
     "fc": (100, ("fc.controlRate", "fc.P2PRate", "fc.lawRuns", "fc.p2pRx", "fc.latCount", "fc.latP99")),
     "state": (10, ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "fc.rxRate", "fc.spSeq",
                    "fc.spStatus", "fc.ralStatus")),
+    "velocity": (10, ("stateEstimate.vx", "stateEstimate.vy", "stateEstimate.vz")),
 }
 """Log blocks: (period ms, variables); each fits one CRTP log packet, variables judged together
-share a block. The rates are 500 ms statsCnt averages, so 100 ms samples them finely enough."""
+share a block. The rates are 500 ms statsCnt averages, so 100 ms samples them finely enough. The
+flying plant's controller flies on ``state``'s and ``velocity``'s estimate (hil.flight)."""
 REALTIME_STATE_PERIOD_MS = 20
 """The state block's period on a real-time link (50 Hz instead of 100): there every packet counts
 against the link (a Crazyradio carries about 500/s, hil/link/capacity.py), and 50 Hz still gives
@@ -93,10 +95,12 @@ the budgets hundreds of samples."""
 
 def bench_log_blocks(lockstep: bool) -> LogBlocks:
     """LOG_BLOCKS as the bench starts them: in lockstep as they are, in real time with the state
-    block at REALTIME_STATE_PERIOD_MS."""
+    block at REALTIME_STATE_PERIOD_MS and without the velocity block (another 50 packets/s would not
+    fit a Crazyradio: there the plant's controller flies on the estimated position and the true
+    velocity)."""
     if lockstep:
         return LOG_BLOCKS
-    return {**LOG_BLOCKS, "state": (REALTIME_STATE_PERIOD_MS, LOG_BLOCKS["state"][1])}
+    return {"fc": LOG_BLOCKS["fc"], "state": (REALTIME_STATE_PERIOD_MS, LOG_BLOCKS["state"][1])}
 
 
 @dataclass(frozen=True)
@@ -385,6 +389,7 @@ class _Loop:
             samples, self._samples = self._samples, []
         for block, dut_ms, values in samples:
             self.rec.put(recorder.log_sample, t_ns, block, dut_ms, values)
+            self.plant.estimate(t_end, self.scheduler.bench_s(dut_ms * 1000), values)
         self.plant.commit(t_end)
         self.t_s = t_end
         self.record_problems(window)

@@ -4,8 +4,10 @@
  * distribution (compiled from the pinned crazyflie-firmware), motor lag, drag and disturbances.
  *
  * Documented simplifications:
- * - the controller is fed the body's TRUE state as its state estimate (the real drone's
- *   controller acts on its Kalman estimate; the estimator runs in cf-sitl, not here);
+ * - the controller's state estimate is the body's true state with the body's est_error added to
+ *   its position and velocity (hil/flight.py sets it from the DUT's logged Kalman estimate; the
+ *   estimator runs in cf-sitl, not here); its acceleration, attitude and rates are the true ones
+ *   (hil/flight.py gives the measured size of what that leaves out);
  * - battery compensation is ideal (CONFIG_ENABLE_THRUST_BAT_COMPENSATED: motors.c turns a PWM
  *   ratio into thrust = ratio * THRUST_MAX at any voltage, so the thrust is exactly that);
  * - drag is linear in the velocity at the hover rotor speed (Förster 2015 identifies it as
@@ -190,12 +192,12 @@ static void controller_inputs(const plant_body_t *b, setpoint_t *sp, state_t *st
     st->attitudeQuaternion.x = (float)x;
     st->attitudeQuaternion.y = (float)y;
     st->attitudeQuaternion.z = (float)z;
-    st->position.x = (float)b->pos[0];
-    st->position.y = (float)b->pos[1];
-    st->position.z = (float)b->pos[2];
-    st->velocity.x = (float)b->vel[0];
-    st->velocity.y = (float)b->vel[1];
-    st->velocity.z = (float)b->vel[2];
+    st->position.x = (float)(b->pos[0] + b->est_error[0]);
+    st->position.y = (float)(b->pos[1] + b->est_error[1]);
+    st->position.z = (float)(b->pos[2] + b->est_error[2]);
+    st->velocity.x = (float)(b->vel[0] + b->est_error[3]);
+    st->velocity.y = (float)(b->vel[1] + b->est_error[4]);
+    st->velocity.z = (float)(b->vel[2] + b->est_error[5]);
     st->acc.x = (float)(b->acc[0] / GRAVITY);
     st->acc.y = (float)(b->acc[1] / GRAVITY);
     st->acc.z = (float)(b->acc[2] / GRAVITY);
@@ -336,11 +338,16 @@ static void tick(plant_body_t *b, const plant_disturbance_t *d, const wobble_ste
 }
 
 void plant_step(plant_body_t *bodies, uint32_t n, uint32_t ticks, const plant_disturbance_t *dist,
-                const int32_t *modes, const double *setpoints, const double *src, uint32_t ns,
-                double *trace, double *out)
+                const int32_t *modes, const double *setpoints, const double *est_errors,
+                const double *src, uint32_t ns, double *trace, double *out)
 {
     if (modes != NULL && setpoints != NULL) {
         plant_set(bodies, n, modes, setpoints);
+    }
+    if (est_errors != NULL) {
+        for (uint32_t i = 0; i < n; i++) {
+            memcpy(bodies[i].est_error, &est_errors[6 * i], sizeof bodies[i].est_error);
+        }
     }
     const double memory = dist->wobble_tau_s > 0.0 ? exp(-1.0 / (PLANT_TICK_HZ * dist->wobble_tau_s)) : 0.0;
     const double kick = sqrt(1.0 - memory * memory);

@@ -12,6 +12,10 @@
  * Not reentrant: the controller's state is swapped through one set of globals, so one thread at a
  * time steps bodies (the bench's loop does; each process loads its own copy of the library).
  *
+ * The controller flies on an estimate: the true state with each body's est_error added to its
+ * position and velocity (the caller sets it: the DUT's own Kalman estimate minus the truth; 0 = the
+ * true state).
+ *
  * Units SI, world frame x, y, z up; body frame x forward, y left, z up. The controller ticks at the
  * firmware's main-loop rate (1 kHz): attitude at 500 Hz, position at 100 Hz (stabilizer_types.h).
  */
@@ -44,6 +48,7 @@ typedef struct {
     double omega[3];               /* body rad/s */
     double motor[4];               /* thrust of M1..M4, N (after the motor lag) */
     double setpoint[3];
+    double est_error[6];           /* what the controller's estimate is off by: position (m), velocity (m/s) */
     int32_t mode;
     uint32_t tick;                 /* the body's stabilizer step */
     double wobble[6];              /* current force (N) and torque (N m) noise */
@@ -59,13 +64,13 @@ uint32_t plant_ctl_state_size(void);
 void plant_init(plant_body_t *body, const double pos[3], uint64_t seed);
 
 /* Advance n bodies by ticks controller ticks each. modes and setpoints (n and n x 3), unless NULL,
- * are first set as by plant_set. src (ns x 3, may be NULL when ns = 0) are the positions of other
- * drones whose propeller wash acts on these bodies too; within the batch every body washes every
- * other. trace (ticks x n x 16, or NULL) receives plant_get after each tick, out (n x 16, or NULL)
- * after the last. */
+ * are first set as by plant_set; est_errors (n x 6), unless NULL, become each body's est_error.
+ * src (ns x 3, may be NULL when ns = 0) are the positions of other drones whose propeller wash acts
+ * on these bodies too; within the batch every body washes every other. trace (ticks x n x 16, or
+ * NULL) receives plant_get after each tick, out (n x 16, or NULL) after the last. */
 void plant_step(plant_body_t *bodies, uint32_t n, uint32_t ticks, const plant_disturbance_t *dist,
-                const int32_t *modes, const double *setpoints, const double *src, uint32_t ns,
-                double *trace, double *out);
+                const int32_t *modes, const double *setpoints, const double *est_errors,
+                const double *src, uint32_t ns, double *trace, double *out);
 
 /* out (n x 16): pos, vel, acc, quat (w x y z), omega of each body. */
 void plant_get(const plant_body_t *bodies, uint32_t n, double *out);

@@ -142,8 +142,22 @@ def test_propeller_wash_pushes_the_drone_below_down() -> None:
 def test_scenarios_fly_by_default_and_name_the_ideal_tracker() -> None:
     assert load_scenario("ral_drift").plant == "flying"
     ideal = _plant({"plant": "ideal", "wobble_force_n": 0.0}, "x.toml")
-    assert ideal == ("ideal", Disturbance(wobble_force_n=0.0))
+    assert ideal == ("ideal", "estimate", Disturbance(wobble_force_n=0.0))
+    assert _plant({"feedback": "true"}, "x.toml")[1] == "true"
+    with pytest.raises(FixtureError, match=r"swarm\.feedback"):
+        _plant({"feedback": "truth"}, "x.toml")
     with pytest.raises(FixtureError, match=r"swarm\.plant"):
         _plant({"plant": "fast"}, "x.toml")
     with pytest.raises(FixtureError, match=r"swarm\.wash_radius_m"):
         _plant({"wash_radius_m": -1.0}, "x.toml")
+
+
+def test_the_controller_flies_on_the_estimate_errors_it_is_given() -> None:
+    bodies = Bodies(np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 1.0]]), [1, 2], QUIET)
+    bodies.command([HOVER, VELOCITY_ZHOLD], np.array([[0.0, 0.0, 1.0], [0.0, 0.0, 1.0]]))
+    bodies.est_errors[0] = (0.2, 0.0, -0.1, 0.0, 0.0, 0.0)  # its position estimate is off
+    bodies.est_errors[1] = (0.0, 0.0, 0.0, 0.1, 0.0, 0.0)  # its velocity estimate is off
+    state = bodies.step(4000)
+    np.testing.assert_allclose(state[0, :3], (-0.2, 0.0, 1.1), atol=0.01)  # the estimate on the setpoint
+    assert state[1, 3] == pytest.approx(-0.1, abs=0.01)  # the estimated velocity on the setpoint, 0
+    assert state[1, 2] == pytest.approx(1.0, abs=0.01)

@@ -274,3 +274,23 @@ def test_three_dimensional_formation_converges() -> None:
     run(swarm, 30.0, period_s=0.02)
     np.testing.assert_allclose(swarm.positions(), cube.targets(), atol=1e-3)
     np.testing.assert_allclose(cube.targets(), corners * 0.8, atol=1e-12)
+
+
+def test_estimate_error_wanders_about_a_constant_offset_of_each_agent() -> None:
+    seven = load_formation("seven")
+    starts = at_altitude(seven, seven.targets())
+    params = SwarmParams(estimate_noise_m=0.01, estimate_tau_s=0.2, estimate_bias_m=0.05, dt_s=0.05)
+    swarm = Swarm(seven, starts, None, params, [], np.random.default_rng(3))
+    errors = []
+    for k in range(1, 2001):
+        swarm.step_to(k * 0.05)
+        errors.append([np.array(swarm.broadcast(i, k * 0.05)) - swarm.positions()[i] for i in range(7)])
+    samples = np.array(errors)  # time x agent x axis
+    offsets = samples.mean(axis=0)
+    assert offsets.std() == pytest.approx(0.05, rel=0.35)  # 21 draws of the offset
+    assert (samples - offsets).std() == pytest.approx(0.01, rel=0.15)
+    fixed = Swarm(seven, starts, None, SwarmParams(estimate_bias_m=0.05), [], np.random.default_rng(3))
+    before = [np.array(fixed.broadcast(i, 0.0)) - fixed.positions()[i] for i in range(7)]
+    fixed.step_to(1.0)
+    after = [np.array(fixed.broadcast(i, 1.0)) - fixed.positions()[i] for i in range(7)]
+    np.testing.assert_allclose(before, after, atol=1e-12)  # no fluctuation: the offset alone

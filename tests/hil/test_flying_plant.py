@@ -5,10 +5,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
-from emulator.flight import Disturbance
-from hil.flight import FlyingPlant
+from emulator.flight import Disturbance, Feedback
+from emulator.scenario import load_scenario
+from hil.flight import ESTIMATE_POSITION, ESTIMATE_VELOCITY, FlyingPlant
 from hil.link import frames as lf
 
 
@@ -16,8 +18,23 @@ def _velocity(seq: int, vx: float, vy: float, z: float) -> lf.Setpoint:
     return lf.Setpoint(seq, 0, lf.SetpointKind.VELOCITY, 1, True, (vx, vy, 0.0), z)
 
 
-def _plant(start: tuple[float, float, float] = (0.0, 0.0, 1.0), engage_s: float = 0.0) -> FlyingPlant:
-    return FlyingPlant(start, 1.0, 2, engage_s, 7, Disturbance())
+def _plant(start: tuple[float, float, float] = (0.0, 0.0, 1.0), engage_s: float = 0.0,
+           feedback: Feedback = "estimate") -> FlyingPlant:
+    return FlyingPlant(start, 1.0, 2, engage_s, 7, Disturbance(), feedback)
+
+
+def _fly_on_offset_estimate(plant: FlyingPlant, until_s: float, offset: tuple[float, float, float],
+                            velocity: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
+    """Commit window by window, logging an estimate every 10 ms that is the truth plus ``offset``
+    (and the true velocity plus ``velocity``), sampled 3 ms before its delivery as cf-sitl's are."""
+    t = plant.committed_s
+    while t < until_s - 1e-9:
+        t = round(t + 0.01, 6)
+        pos, vel = plant.state(t - 0.003)
+        estimate = np.array([*pos, *vel]) + np.array([*offset, *velocity])
+        values = dict(zip(ESTIMATE_POSITION + ESTIMATE_VELOCITY, estimate.tolist(), strict=True))
+        plant.estimate(t, t - 0.003, values)
+        plant.commit(t)
 
 
 def test_hovers_at_its_start_then_follows_a_velocity_setpoint_with_z_hold() -> None:
@@ -82,3 +99,38 @@ def test_a_setpoint_due_inside_a_prediction_replaces_it() -> None:
         return [plant.position(0.5 + k * 0.01) for k in range(11)]
 
     assert flown(True) == flown(False)
+
+
+def test_a_body_whose_estimate_is_off_settles_off_by_as_much_in_truth() -> None:
+    plant = _plant()
+    _fly_on_offset_estimate(plant, 4.0, (0.2, 0.0, -0.1))
+    x, y, z = plant.position(4.0)
+    assert x == pytest.approx(-0.2, abs=0.03) and abs(y) < 0.03 and z == pytest.approx(1.1, abs=0.02)
+    assert plant.estimates == 400
+    true = _plant(feedback="true")
+    _fly_on_offset_estimate(true, 4.0, (0.2, 0.0, -0.1))
+    assert math.dist(true.position(4.0), (0.0, 0.0, 1.0)) < 0.03 and true.estimates == 0
+
+
+def test_a_velocity_estimate_that_is_off_moves_the_truth_the_other_way() -> None:
+    plant = _plant()
+    plant.apply(0.0, _velocity(1, 0.0, 0.0, 1.0))
+    _fly_on_offset_estimate(plant, 3.0, (0.0, 0.0, 0.0), (0.1, 0.0, 0.0))
+    (_, _, z), (vx, _, _) = plant.state(3.0)
+    assert vx == pytest.approx(-0.1, abs=0.02) and z == pytest.approx(1.0, abs=0.02)
+
+
+def test_estimates_before_engage_act_at_once_and_stay_in_tick_order() -> None:
+    plant = _plant(engage_s=2.0)
+    plant.apply(0.0, _velocity(1, 0.3, 0.0, 1.0))  # waits for engage
+    _fly_on_offset_estimate(plant, 1.9, (0.0, 0.15, 0.0))
+    assert plant.position(1.9)[1] == pytest.approx(-0.15, abs=0.03) and plant.applied == 0
+    plant.commit(3.0)
+    assert plant.applied == 1 and plant.position(3.0)[0] > 0.1
+
+
+def test_the_scenarios_fly_on_the_estimate_by_default_with_measured_neighbour_errors() -> None:
+    sc = load_scenario("afc_converge")
+    assert sc.feedback == "estimate"
+    swarm = sc.swarm
+    assert (swarm.estimate_bias_m, swarm.estimate_noise_m, swarm.estimate_tau_s) == (0.046, 0.028, 0.95)

@@ -44,6 +44,12 @@ def test_golden_recording_regenerates_the_injected_frames() -> None:
             v = (float(row["vx"]), float(row["vy"]), float(row["vz"]))
             hold, z = sc.formation.d == 2, float(row["z"])
         setpoints[k].append(lf.Setpoint(int(row["seq"]), int(row["dut_time_us"]), kind, 0, hold, v, z))
+    estimates = defaultdict(list)  # the DUT's log samples, which its flying body's controller flies on
+    for block in rec.log_blocks():
+        t_log, dut_ms, columns = rec.log(block)
+        for row, (t_s, ms) in enumerate(zip(t_log, dut_ms, strict=True)):
+            values = {name: float(column[row]) for name, column in columns.items()}
+            estimates[round(float(t_s) / window)].append((int(ms), values))  # in each block's order
     transmissions = defaultdict(list)
     for frame in rec.dut_p2p():
         transmissions[max(1, -(-frame.t_ns // round(window * 1e9)))].append(frame)
@@ -60,6 +66,8 @@ def test_golden_recording_regenerates_the_injected_frames() -> None:
             world.inject_tx(frame.t_ns * 1e-9, world.dut_name, frame.data)
         for setpoint in setpoints[k]:
             plant.apply(t_end, setpoint)
+        for ms, values in estimates[k]:
+            plant.estimate(t_end, ms * 1e-3, values)  # lockstep: DUT time 0 is bench time 0
         plant.commit(t_end)
         world.agent_positions()
     inside = [r for r in recorded if r[0] <= round(steps * window * 1e9)]
