@@ -19,6 +19,12 @@ rates are the true ones: in a cf-sitl ral_drift run (seed 20250537, stabilizer.r
 against 0.78 degrees of true tilt. Before the first sample, and with ``feedback = "true"``, the
 controller flies on the true state.
 
+The DUT feels its neighbours' propeller wash, the model the emulated agents feel
+(:class:`emulator.flight.Disturbance`, the scenario's, computed in firmware/plant/plant.c from the
+neighbours' positions): the emulated agents' true positions are read at each commit (the world's, at
+the window's end) and wash the DUT over the next window, a lag of at most one window (10 ms, about
+1 cm of a neighbour's travel, against a wash radius of 0.12 m).
+
 Setpoints are read as the ideal plant reads them: before ``engage_s`` and before the first
 setpoint the controller holds the hover point above the start (the formation's altitude when
 d = 2); a POSITION setpoint is an absolute position; a VELOCITY setpoint is a world velocity, with
@@ -36,7 +42,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -44,6 +50,7 @@ from emulator.channel import Purpose, generator
 from emulator.flight import HOVER, ROW, TICK_S, VELOCITY, VELOCITY_ZHOLD, Bodies, Disturbance, Feedback
 from emulator.scenario import Scenario
 from emulator.types import FloatArray, Vec3
+from emulator.world import World
 from hil.link import frames as lf
 from hil.plant import HISTORY_S, Body, BodyState, Plant
 
@@ -67,7 +74,8 @@ class FlyingPlant:
     """True state of the DUT's flying body (world frame)."""
 
     def __init__(self, start: Sequence[float], altitude: float, d: int, engage_s: float, seed: int,
-                 disturbance: Disturbance, feedback: Feedback = "estimate") -> None:
+                 disturbance: Disturbance, feedback: Feedback = "estimate",
+                 neighbours: Callable[[], Sequence[Vec3]] | None = None) -> None:
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
             raise ValueError(f"start: must be 3 finite numbers, got {start}")
         self._engage_k = max(0, math.ceil(engage_s / TICK_S - _EPS))
@@ -90,6 +98,10 @@ class FlyingPlant:
         self.applied = 0
         """Setpoints that took effect (the ones before engage_s are ignored, as the pilot holds the DUT)."""
         self._feedback = feedback
+        self._neighbours = neighbours
+        """The other drones' true positions now (at the last commit's end), whose wash acts on this one."""
+        self._sources: FloatArray | None = None
+        """Their positions read at the last commit, washing the ticks after it (None: no other drone)."""
         self.estimates = 0
         """Estimate samples taken (with feedback "estimate"; a sample older than the kept ticks is not)."""
 
@@ -151,7 +163,8 @@ class FlyingPlant:
             while self._pending and self._pending[0][0] < target:
                 self.applied += self._pending.popleft()[1][0] >= 0
         else:
-            trace, self._current, switched = _fly(self._body, target, self._pending, self._current)
+            trace, self._current, switched = _fly(self._body, target, self._pending, self._current,
+                                                  self._sources)
             self.applied += switched
             rows = trace.tolist()
             self._ahead = self._ahead[target - committed:]
@@ -159,6 +172,10 @@ class FlyingPlant:
         for j, row in enumerate(rows):
             self._history[(committed + 1 + j) % keep] = row
         self._oldest = max(self._oldest, target - keep + 1)
+        if self._neighbours is not None:
+            positions = np.array(self._neighbours(), dtype=np.float64).reshape(-1, 3)
+            self._sources = positions if len(positions) else None
+            self._ahead_body, self._ahead = None, []  # flown ahead in the old positions' wash
 
     def state(self, t_s: float) -> tuple[Vec3, Vec3]:
         """(position, velocity) at ``t_s``: from the kept ticks, the committed state, or predicted."""
@@ -202,25 +219,32 @@ class FlyingPlant:
         if body.tick < k:
             # The pending setpoints it has not switched to yet: the ones due from its tick on.
             pending = deque(item for item in self._pending if item[0] >= body.tick)
-            trace, self._ahead_current, _ = _fly(body, k, pending, self._ahead_current)
+            trace, self._ahead_current, _ = _fly(body, k, pending, self._ahead_current, self._sources)
             self._ahead += trace.tolist()
 
 
-def dut_body(scenario: Scenario, seed: int) -> Body:
+def dut_body(scenario: Scenario, seed: int, neighbours: Callable[[], Sequence[Vec3]] | None = None) -> Body:
     """The DUT's body by the scenario's plant kind; the flying one's noise drawn from the run's seed
-    (a stream of its own: the swarm's generator with a key)."""
+    (a stream of its own: the swarm's generator with a key), washed by the drones at ``neighbours()``
+    (:func:`neighbour_positions`)."""
     sc = scenario
     if sc.plant == "ideal":
         return Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s)
     return FlyingPlant(sc.dut.start, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s,
                        int(generator(seed, Purpose.SWARM, _DUT_KEY).integers(2**63)), sc.disturbance,
-                       sc.feedback)
+                       sc.feedback, neighbours)
 
 
-def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current: Command
-         ) -> tuple[FloatArray, Command, int]:
-    """Fly ``body`` to tick ``target``, switching to each pending input as it falls due (popped);
-    (the state after each tick flown, the setpoint held at the end, setpoints switched to)."""
+def neighbour_positions(world: World) -> list[Vec3]:
+    """The true positions of the world's drones other than the DUT, now."""
+    return [xyz for name, xyz in world.agent_positions().items() if name != world.dut_name]
+
+
+def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current: Command,
+         sources: FloatArray | None) -> tuple[FloatArray, Command, int]:
+    """Fly ``body`` to tick ``target`` in the wash of the drones at ``sources``, switching to each
+    pending input as it falls due (popped); (the state after each tick flown, the setpoint held at
+    the end, setpoints switched to)."""
     trace = np.zeros((target - body.tick, 1, ROW))
     done = switched = 0
     while body.tick < target:
@@ -236,7 +260,7 @@ def _fly(body: Bodies, target: int, pending: deque[tuple[int, Command]], current
             switched += 1
         stop = min(target, pending[0][0]) if pending else target
         ticks = stop - body.tick
-        body.step(ticks, trace=trace[done:done + ticks])
+        body.step(ticks, sources, trace=trace[done:done + ticks])
         done += ticks
     return trace[:, 0, :], current, switched
 
@@ -250,4 +274,4 @@ def _command(setpoint: lf.Setpoint) -> Command:
     return VELOCITY, v
 
 
-__all__ = ["ESTIMATE_POSITION", "ESTIMATE_VELOCITY", "FlyingPlant", "dut_body"]
+__all__ = ["ESTIMATE_POSITION", "ESTIMATE_VELOCITY", "FlyingPlant", "dut_body", "neighbour_positions"]

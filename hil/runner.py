@@ -61,7 +61,7 @@ from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
 from hil.dut.configure import ENGAGE_PARAM, law_on_s
 from hil.dut.registry import live_kind
-from hil.flight import dut_body
+from hil.flight import dut_body, neighbour_positions
 from hil.link import capacity
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
@@ -279,7 +279,8 @@ class _Loop:
         self.rec = rec
         self.options = options
         sc = scenario
-        self.plant: Body = dut_body(sc, sc.seed if options.seed is None else options.seed)
+        self.plant: Body = dut_body(sc, sc.seed if options.seed is None else options.seed,
+                                    lambda: neighbour_positions(self.world))  # washed by the neighbours
         self.world = World(sc, seed=options.seed, dut_position=self.plant.position,
                            dut_attitude=lambda t: self.plant.body(t).attitude)  # the antenna pattern's pose
         self.lockstep = "lockstep" in dut.info.features

@@ -134,3 +134,17 @@ def test_the_scenarios_fly_on_the_estimate_by_default_with_measured_neighbour_er
     assert sc.feedback == "estimate"
     swarm = sc.swarm
     assert (swarm.estimate_bias_m, swarm.estimate_noise_m, swarm.estimate_tau_s) == (0.046, 0.028, 0.95)
+
+
+def test_the_dut_is_pushed_down_by_the_wash_of_a_neighbour_above() -> None:
+    def lowest(neighbour: tuple[float, float, float]) -> float:
+        quiet = Disturbance(wobble_force_n=0.0, wobble_torque_nm=0.0)
+        plant = FlyingPlant((0.0, 0.0, 1.0), 1.0, 2, 0.0, 7, quiet, "true", lambda: [neighbour])
+        heights = []
+        for k in range(1, 61):
+            plant.commit(k * 0.01)
+            heights.append(plant.position(k * 0.01)[2])
+        return min(heights)
+
+    assert lowest((0.02, 0.0, 1.3)) < 1.0 - 0.01  # inside the wash, as emulator.flight's bodies feel it
+    assert lowest((0.5, 0.0, 1.3)) > 1.0 - 0.002  # beside it

@@ -12,7 +12,7 @@ import pytest
 
 from emulator.scenario import load_scenario
 from emulator.world import World
-from hil.flight import dut_body
+from hil.flight import dut_body, neighbour_positions
 from hil.link import frames as lf
 from hil.recording import Recording
 
@@ -30,7 +30,7 @@ def test_golden_recording_regenerates_the_injected_frames() -> None:
     sc = load_scenario(prov["scenario"], variant)
     window = float(rec.metadata("bench")["window_s"])
     end_s = float(rec.metadata("trim")["end_s"])
-    plant = dut_body(sc, int(prov["seed"]))
+    plant = dut_body(sc, int(prov["seed"]), lambda: neighbour_positions(world))
     world = World(sc, seed=int(prov["seed"]), dut_position=plant.position,
                   dut_attitude=lambda t: plant.body(t).attitude)
 
