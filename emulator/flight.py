@@ -32,12 +32,14 @@ from emulator.types import FloatArray
 
 PlantKind = Literal["flying", "ideal"]
 PLANT_KINDS: Final = ("flying", "ideal")
-Feedback = Literal["estimate", "true"]
-FEEDBACKS: Final = ("estimate", "true")
+Feedback = Literal["estimate", "position", "true"]
+FEEDBACKS: Final = ("estimate", "position", "true")
 """What the controllers fly on (``[swarm] feedback``): "estimate", as on a real Crazyflie (the DUT's
-body on the DUT's own Kalman estimate, hil.flight; the emulated agents on truth plus
-emulator.neighbours.LPS_ESTIMATE_ERROR unless ``[neighbours]`` sets their error), or "true", the true
-state (estimate errors 0 unless ``[neighbours]`` sets them: fast unit tests)."""
+body on the DUT's own Kalman estimate of position and velocity, hil.flight; the emulated agents on
+truth plus emulator.neighbours.LPS_ESTIMATE_ERROR unless ``[neighbours]`` sets their error);
+"position", the same with the DUT's true velocity (its estimated position only, as the emulated
+agents fly); or "true", the true state (the agents' estimate errors 0 unless ``[neighbours]`` sets
+them: fast unit tests)."""
 TICK_S: Final = 0.001
 """The controller tick (Bitcraze's RATE_MAIN_LOOP, 1 kHz)."""
 HOVER, VELOCITY, VELOCITY_ZHOLD = 0, 1, 2

@@ -24,7 +24,8 @@ SwarmParams) - the emulated agents' dynamics (with the ideal plant: their veloci
 controller, :mod:`emulator.flight`; "ideal": the first-order velocity tracker), ``feedback``
 ("estimate", the default: the controllers fly on estimates, the DUT's body on the DUT's own and the
 emulated agents on the measured :data:`emulator.neighbours.LPS_ESTIMATE_ERROR`, which then fills the
-``[neighbours]`` estimate fields a file leaves out; "true": on the true state,
+``[neighbours]`` estimate fields a file leaves out; "position": the DUT's body on its estimated
+position and true velocity; "true": on the true state,
 :data:`emulator.flight.FEEDBACKS`) and the :class:`emulator.flight.Disturbance` fields (all optional).
 
 ``[p2p]``: how emulated agents broadcast: ``policy`` "rate" (every ``1 / rate_hz`` s, each period
@@ -359,9 +360,9 @@ def _present(value: object, path: str, formation: Formation, dut_index: int) -> 
 
 
 def _swarm(table: dict[str, Any], path: str, feedback: Feedback) -> SwarmParams:
-    """``[neighbours]``; with feedback "estimate" the estimate fields it leaves out are the measured
+    """``[neighbours]``; unless feedback is "true", the estimate fields it leaves out are the measured
     LPS_ESTIMATE_ERROR."""
-    defaults = LPS_ESTIMATE_ERROR if feedback == "estimate" else {}
+    defaults = {} if feedback == "true" else LPS_ESTIMATE_ERROR
     return _numbers_dataclass(SwarmParams, {**defaults, **table}, path, "neighbours")
 
 

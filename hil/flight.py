@@ -17,7 +17,8 @@ rates are the true ones: in a cf-sitl ral_drift run (seed 20250537, stabilizer.r
 100 Hz against the body's attitude) the estimate's roll and pitch err by 0.32 and 0.34 degrees std
 (means below 0.15 degrees), a lateral acceleration error of 0.06 m/s^2 the velocity loop absorbs,
 against 0.78 degrees of true tilt. Before the first sample, and with ``feedback = "true"``, the
-controller flies on the true state.
+controller flies on the true state; with ``feedback = "position"`` on the estimated position and the
+true velocity.
 
 The DUT feels its neighbours' propeller wash, the model the emulated agents feel
 (:class:`emulator.flight.Disturbance`, the scenario's, computed in firmware/plant/plant.c from the
@@ -120,11 +121,12 @@ class FlyingPlant:
     def estimate(self, t_s: float, sample_s: float, values: Mapping[str, float]) -> None:
         """A log sample of the DUT taken at bench time ``sample_s`` (its DUT time), delivered at
         ``t_s``: its :data:`ESTIMATE_POSITION` and :data:`ESTIMATE_VELOCITY` values, where present,
-        give the estimate error the controller flies with (no effect with feedback "true")."""
+        give the estimate error the controller flies with (no effect with feedback "true"; the
+        position alone with feedback "position")."""
         if self._feedback == "true":
             return
-        wanted = [(kind, names) for kind, names in ((_POSITION_ERROR, ESTIMATE_POSITION),
-                                                    (_VELOCITY_ERROR, ESTIMATE_VELOCITY))
+        kinds = ((_POSITION_ERROR, ESTIMATE_POSITION), (_VELOCITY_ERROR, ESTIMATE_VELOCITY))
+        wanted = [(kind, names) for kind, names in kinds[:1 if self._feedback == "position" else 2]
                   if all(math.isfinite(values.get(name, math.nan)) for name in names)]
         at_s = min(sample_s, t_s)  # a sample is never from after its delivery
         if not wanted or math.floor(max(0.0, at_s) / TICK_S + _EPS) < self._oldest:
@@ -230,9 +232,13 @@ def dut_body(scenario: Scenario, seed: int, neighbours: Callable[[], Sequence[Ve
     sc = scenario
     if sc.plant == "ideal":
         return Plant(sc.dut.start, sc.swarm, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s)
-    return FlyingPlant(sc.dut.start, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s,
-                       int(generator(seed, Purpose.SWARM, _DUT_KEY).integers(2**63)), sc.disturbance,
-                       sc.feedback, neighbours)
+    return FlyingPlant(sc.dut.start, sc.formation.altitude, sc.formation.d, sc.swarm.engage_s, dut_seed(seed),
+                       sc.disturbance, sc.feedback, neighbours)
+
+
+def dut_seed(seed: int) -> int:
+    """The seed of the DUT's flying body in a run with ``seed``."""
+    return int(generator(seed, Purpose.SWARM, _DUT_KEY).integers(2**63))
 
 
 def neighbour_positions(world: World) -> list[Vec3]:
@@ -274,4 +280,5 @@ def _command(setpoint: lf.Setpoint) -> Command:
     return VELOCITY, v
 
 
-__all__ = ["ESTIMATE_POSITION", "ESTIMATE_VELOCITY", "FlyingPlant", "dut_body", "neighbour_positions"]
+__all__ = ["ESTIMATE_POSITION", "ESTIMATE_VELOCITY", "FlyingPlant", "dut_body", "dut_seed",
+           "neighbour_positions"]

@@ -148,3 +148,11 @@ def test_the_dut_is_pushed_down_by_the_wash_of_a_neighbour_above() -> None:
 
     assert lowest((0.02, 0.0, 1.3)) < 1.0 - 0.01  # inside the wash, as emulator.flight's bodies feel it
     assert lowest((0.5, 0.0, 1.3)) > 1.0 - 0.002  # beside it
+
+
+def test_position_feedback_takes_the_estimated_position_and_the_true_velocity() -> None:
+    plant = _plant(feedback="position")
+    plant.apply(0.0, _velocity(1, 0.0, 0.0, 1.0))
+    _fly_on_offset_estimate(plant, 3.0, (0.0, 0.0, 0.1), (0.1, 0.0, 0.0))
+    (_, _, z), (vx, _, _) = plant.state(3.0)
+    assert abs(vx) < 0.03 and z == pytest.approx(0.9, abs=0.02)
