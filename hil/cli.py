@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from emulator.errors import FixtureError
+from emulator.flight import PLANT_KINDS
 from emulator.scenario import load_scenario
 from hil.budgets.evaluate import budgets_for
 from hil.budgets.spec import DEFAULT_BUDGET_DIR, applicable, load_budget_dir
@@ -296,7 +297,7 @@ def _cmd_sitl(args: argparse.Namespace) -> int:
         print(f"hil sitl: listening on {args.host}: any machine that reaches it can fly the simulated "
               "Crazyflie", file=sys.stderr)
     return main(StandaloneOptions(args.scenario, args.variant, args.port, args.seed, args.duration, binary,
-                                  host=args.host))
+                                  host=args.host, plant=args.plant))
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
@@ -517,6 +518,9 @@ def build_parser() -> argparse.ArgumentParser:
     sitl.add_argument("--seed", type=int, help="override the scenario's seed")
     sitl.add_argument("--duration", type=float, help="stop after this many seconds (default: at Ctrl-C)")
     sitl.add_argument("--sitl-binary", help="run this cf-sitl build instead of the bench's")
+    sitl.add_argument("--plant", choices=PLANT_KINDS, default="flying",
+                      help="the bodies: flying (default: Crazyflie rigid bodies flown by Bitcraze's "
+                           "controller) or ideal (the velocity tracker)")
     sitl.set_defaults(func=_cmd_sitl)
 
     listing = sub.add_parser("list", help="the scenarios (descriptions, variants, budgets) and the DUT kinds")

@@ -289,6 +289,9 @@ static void physics(plant_body_t *b, const uint16_t pwm[4], const double extra_f
             }
             b->quat[0] = 1.0;
             b->quat[1] = b->quat[2] = b->quat[3] = 0.0;
+        } else if (b->pos[2] < 0.0) { /* lifting off the floor it hit: never through it */
+            b->pos[2] = 0.0;
+            b->vel[2] = b->vel[2] > 0.0 ? b->vel[2] : 0.0;
         }
     }
 }

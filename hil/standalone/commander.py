@@ -18,8 +18,15 @@ Priorities, as the firmware's commander: a low-level setpoint (port 7 channel 0,
 over and disables the planner; ``notify_setpoint_stop`` hands control back to the high-level
 commander, which then holds until told otherwise. Setpoints given to the plant:
 
-* HL goal: VELOCITY = goal velocity + ``kp`` (goal position - body position) (feed-forward plus
-  the position loop's gain), so the body follows the planned trajectory closely;
+* HL goal, on the flying plant (``plant = "flying"``): POSITION = the goal's position, which is what
+  Bitcraze's controllerPid makes of the firmware's HL setpoint (position, velocity and acceleration
+  with every axis modeAbs: position_controller_pid.c runs its position PID and overwrites the
+  velocity; its feed-forward gains PID_POS_*_KFF and PID_VEL_*_KFF are 0 in platform_defaults_cf2.h,
+  so the velocity and acceleration go unused), so the body lags the plan as a Crazyflie on
+  controllerPid does;
+* HL goal, on the ideal tracker: VELOCITY = goal velocity + ``tau_s`` goal acceleration + ``kp``
+  (goal position - body position) (feed-forward for the tracker's lag plus the position loop's
+  gain), so the body follows the planned trajectory closely;
 * position (type 7): POSITION (the plant's own position loop);
 * velocity world (type 8): VELOCITY; hover (type 10): VELOCITY with the xy velocity rotated from
   the body (yaw) frame, z held at ``zDistance``;
@@ -40,6 +47,7 @@ import struct
 import threading
 from dataclasses import dataclass
 
+from emulator.flight import PlantKind
 from emulator.types import Vec3
 from hil.link import frames as lf
 
@@ -94,9 +102,11 @@ class Commander:
     """The Crazyflie's commander and high-level commander, on the bench. Thread-safe: packets come
     from the proxy's thread, :meth:`setpoint` from the run loop's."""
 
-    def __init__(self, kp: float, tau_s: float) -> None:
+    def __init__(self, kp: float, tau_s: float, plant: PlantKind = "ideal") -> None:
         self.kp = kp
         self.tau_s = tau_s
+        self.plant = plant
+        """The body the setpoints move (the module says how each kind is given the planner's goal)."""
         self._lock = threading.Lock()
         self._planner = cffirmware.planner()
         cffirmware.plan_init(self._planner)
@@ -162,6 +172,9 @@ class Commander:
             ev = cffirmware.plan_current_goal(self._planner, t_s)
             if cffirmware.is_traj_eval_valid(ev):
                 self.yaw_rad = float(ev.yaw)
+                if self.plant == "flying":
+                    goal = (float(ev.pos.x), float(ev.pos.y), float(ev.pos.z))
+                    return self._make(lf.SetpointKind.POSITION, goal)
                 v = tuple(float(getattr(ev.vel, a)) + self.tau_s * float(getattr(ev.acc, a))
                           + self.kp * (float(getattr(ev.pos, a)) - pos[i]) for i, a in enumerate("xyz"))
                 return self._make(lf.SetpointKind.VELOCITY, (v[0], v[1], v[2]))

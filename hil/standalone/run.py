@@ -2,9 +2,13 @@
 """``hil sitl``: a standalone simulated Crazyflie in real time, for any cflib client or cfclient.
 
 cf-sitl (real time, ``--exit-on-stdin-eof``: it dies with the bench) plus the bench's emulated
-world (the scenario's anchors and neighbours, :class:`emulator.world.World`) and plant
-(:class:`hil.plant.Plant`: the DUT's body), behind the CRTP proxy of :mod:`hil.standalone.proxy`
-on ``udp://127.0.0.1:<port>``. The loop, one window (10 ms) at a time, in real time
+world (the scenario's anchors and neighbours, :class:`emulator.world.World`) and plant (the DUT's
+body: by default ``--plant flying``, a Crazyflie 2.1 flown by Bitcraze's controllerPid,
+:class:`hil.flight.FlyingPlant`, washed by the neighbours; ``--plant ideal``, the velocity tracker
+:class:`hil.plant.Plant`; the neighbours fly the same kind), behind the CRTP proxy of
+:mod:`hil.standalone.proxy` on ``udp://127.0.0.1:<port>``. The flying body's controller flies on the
+true state here: the bench logs nothing from cf-sitl (the user's client owns its log), so no
+estimate reaches it. The loop, one window (10 ms) at a time, in real time
 (:class:`hil.scheduler.RealtimeScheduler`):
 
 1. the commander's setpoint (:mod:`hil.standalone.commander`: what the user's client commanded)
@@ -33,11 +37,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
 
+from emulator.flight import PlantKind
 from emulator.scenario import Scenario, load_scenario
 from emulator.types import Vec3
 from emulator.world import World
 from hil.dut.base import ClosedOnExit, DutError, DutLinkLostError
 from hil.dut.sitl import build_sitl, check_binary, launch, stderr_text
+from hil.flight import FlyingPlant, dut_seed, neighbour_positions
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
 from hil.link.port import PacketLink
@@ -67,6 +73,8 @@ class StandaloneOptions:
     window_s: float = WINDOW_S
     host: str = "127.0.0.1"
     """The address the user's port is bound to: this machine only unless asked."""
+    plant: PlantKind = "flying"
+    """The bodies: "flying" (Crazyflie rigid bodies, Bitcraze's controller) or "ideal" (the tracker)."""
 
 
 def ground_start(scenario: Scenario) -> Vec3:
@@ -91,14 +99,20 @@ class Standalone(ClosedOnExit):
         if not 0 <= self.seed <= SEED_MAX:
             raise DutError(f"--seed {self.seed} is outside 0..{SEED_MAX}")
         start = ground_start(scenario)
-        self.scenario = dataclasses.replace(scenario, dut=dataclasses.replace(scenario.dut, start=start))
-        self.table = encode_table(self.scenario.formation)
-        sw = self.scenario.swarm
-        self.plant: Body = Plant(start, sw, self.scenario.formation.altitude, 3, 0.0)
-        self._bodies = BodySampler(self.scenario.dut.body_rate_hz)
+        self.scenario = sc = dataclasses.replace(scenario, dut=dataclasses.replace(scenario.dut, start=start),
+                                                 plant=options.plant)
+        self.table = encode_table(sc.formation)
+        sw = sc.swarm
+        # On the floor until told to take off (d = 3: its hover point is its start), engaged at once.
+        altitude = sc.formation.altitude
+        self.plant: Body = (Plant(start, sw, altitude, 3, 0.0) if options.plant == "ideal" else
+                            FlyingPlant(start, altitude, 3, 0.0, dut_seed(self.seed), sc.disturbance,
+                                        sc.feedback, lambda: neighbour_positions(self.world)))
+        self._bodies = BodySampler(sc.dut.body_rate_hz)
         """The body states cf-sitl's IMU is synthesised from (PLANT_STATE)."""
-        self.commander = Commander(sw.leader_kp, sw.tau_s)
-        self.world = World(self.scenario, seed=self.seed, dut_position=self.plant.position)
+        self.commander = Commander(sw.leader_kp, sw.tau_s, options.plant)
+        self.world = World(sc, seed=self.seed, dut_position=self.plant.position,
+                           dut_attitude=lambda t: self.plant.body(t).attitude)
         self.t_s = 0.0
         self._at: Vec3 = start  # the body at t_s, for other threads (the plant is the loop's alone)
         self.path_m = 0.0

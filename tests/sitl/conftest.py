@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import cflib.crtp
 import pytest
@@ -27,6 +27,7 @@ from cflib.crazyflie import Crazyflie
 from cflib.crazyflie.log import LogConfig
 from cflib.crazyflie.syncCrazyflie import SyncCrazyflie
 
+from emulator.flight import PlantKind
 from hil.link.cflib_transport import AppLink
 
 REPO = Path(__file__).resolve().parents[2]
@@ -81,13 +82,14 @@ def running_sitl(binary: Path, *args: str) -> Iterator[Sitl]:
 
 
 @pytest.fixture
-def hil_sitl(sitl_binary: Path) -> Iterator[Any]:
+def hil_sitl(sitl_binary: Path, request: pytest.FixtureRequest) -> Iterator[Any]:
     """``hil sitl`` (:class:`hil.standalone.run.Standalone`) on a free port, the default scenario's
-    world, its loop in a thread."""
+    world, its loop in a thread; the flying plant unless parametrized indirectly with "ideal"."""
     # Imported here: hil.standalone needs Bitcraze's bindings (make cffirmware); the other tests do not.
     from hil.standalone.run import Standalone, StandaloneOptions  # noqa: PLC0415
 
-    with Standalone(StandaloneOptions(port=0, sitl_binary=sitl_binary)) as standalone:
+    plant = cast(PlantKind, getattr(request, "param", "flying"))
+    with Standalone(StandaloneOptions(port=0, sitl_binary=sitl_binary, plant=plant)) as standalone:
         loop = threading.Thread(target=standalone.run, name="hil sitl", daemon=True)
         loop.start()
         try:

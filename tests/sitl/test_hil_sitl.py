@@ -21,9 +21,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from emulator.flight import Disturbance
 from emulator.neighbours import SwarmParams
+from hil.cli import build_parser
+from hil.flight import FlyingPlant
 from hil.link import frames as lf
-from hil.plant import Plant
+from hil.plant import Body, Plant
 from hil.standalone.commander import PORT_HL, PORT_SETPOINT_GENERIC, Commander
 from hil.standalone.run import Standalone
 
@@ -33,7 +36,7 @@ from .test_sitl_cflib_examples import EXAMPLES, LONG
 DT_S = 0.01
 
 
-def fly(commander: Commander, plant: Plant, t0: float, t1: float) -> float:
+def fly(commander: Commander, plant: Body, t0: float, t1: float) -> float:
     """Runs the commander and the plant from t0 to t1 as the loop does; the time reached."""
     t = t0
     while t < t1 - 1e-9:
@@ -65,6 +68,35 @@ def test_high_level_commander_flies_bitcrazes_plan() -> None:
     commander.handle(PORT_HL, 0, struct.pack("<BBff?f", 8, 0, 0.0, 0.0, False, 2.0))  # land 2
     t = fly(commander, plant, t, 8.5)
     assert plant.position(t)[2] == pytest.approx(0.0, abs=0.01)
+    assert (commander.commands, commander.refused) == (5, 0)
+
+
+def test_high_level_commander_flies_bitcrazes_plan_on_the_flying_plant() -> None:
+    """The planner's goal is a position setpoint to Bitcraze's controllerPid (its velocity and
+    acceleration unused, as in the firmware): the body lags the plan and settles on its end.
+    Tolerances measured over seeds 1, 2, 3, 5: the z loop's integrator, wound up on the floor, holds
+    the body 4.7-6.8 cm above a 1 m take-off 3 s after it; 1.8 cm off a go_to's end 2 s after it."""
+    params = SwarmParams()
+    plant = FlyingPlant((0.0, 0.0, 0.0), 1.0, 3, 0.0, 5, Disturbance())
+    commander = Commander(params.leader_kp, params.tau_s, "flying")
+    t = fly(commander, plant, 0.0, 0.1)
+    commander.handle(PORT_HL, 0, struct.pack("<BBff?f", 7, 0, 1.0, 0.0, False, 2.0))  # takeoff 2
+    sp = commander.setpoint(t, plant.position(t))
+    assert sp.kind == lf.SetpointKind.POSITION and sp.v[2] == pytest.approx(0.0, abs=0.01)
+    t = fly(commander, plant, t, 5.0)
+    assert plant.position(t)[2] == pytest.approx(1.0, abs=0.08)
+    commander.handle(PORT_HL, 0, struct.pack("<BBBBfffff", 12, 0, 1, 0, 0.5, 0.0, 0.0, 0.0, 1.0))
+    t = fly(commander, plant, t, 8.0)
+    assert plant.position(t)[:2] == pytest.approx((0.5, 0.0), abs=0.03)
+    piece = [0.0, 0.1, *[0.0] * 6] + [0.0] * 24 + [2.0]
+    commander.memory_write(0, struct.pack("<33f", *piece))
+    commander.handle(PORT_HL, 0, struct.pack("<BBBBIB", 6, 1, 1, 0, 0, 1))  # define trajectory 1
+    commander.handle(PORT_HL, 0, struct.pack("<BBBBBBf", 13, 0, 1, 0, 0, 1, 1.0))  # start it, relative
+    t = fly(commander, plant, t, 12.0)
+    assert plant.position(t)[0] == pytest.approx(0.7, abs=0.03)
+    commander.handle(PORT_HL, 0, struct.pack("<BBff?f", 8, 0, 0.0, 0.0, False, 2.0))  # land 2
+    t = fly(commander, plant, t, 15.0)
+    assert plant.position(t)[2] == 0.0  # on the floor, never through it
     assert (commander.commands, commander.refused) == (5, 0)
 
 
@@ -175,7 +207,17 @@ def test_cf_sitl_ends_when_hil_sitl_is_killed(sitl_binary: Path) -> None:
             proc.wait()
 
 
+FIGURE_8_TOLERANCE_M = {"ideal": 0.05, "flying": 0.08}
+"""How far the figure 8's extremes may lie from its pieces' own. The ideal tracker is fed the plan's
+velocity and acceleration and follows it within 5 cm. Bitcraze's controllerPid on the flying plant
+uses the plan's position only (commander.py), so it lags the plan and cuts its turns. Measured on
+lps_static (seed 3401) in two runs: the flying body's worst extreme 5.0 and 4.4 cm off the pieces'
+(y min; the others 1.0-2.6 cm), the ideal tracker's 0.4 cm. Real time on a loaded 2-core machine
+adds jitter, hence 8 cm, not 5."""
+
+
 @pytest.mark.skipif(not LONG, reason="flies a 7.3 s figure 8: runs with CFLIB_EXAMPLES_LONG=1 (make soak)")
+@pytest.mark.parametrize("hil_sitl", ["flying", "ideal"], indirect=True)
 def test_the_high_level_examples_flight_flies_bitcrazes_figure_8(hil_sitl: Standalone,
                                                                  tmp_path: Path) -> None:
     """autonomous_sequence_high_level.py's own upload_trajectory and run_sequence (the whole example,
@@ -204,11 +246,17 @@ def test_the_high_level_examples_flight_flies_bitcrazes_figure_8(hil_sitl: Stand
     # the pieces' own extent, shifted to where the take-off put the body (relative trajectory)
     xs, ys = zip(*((np.polyval(row[8:0:-1], t), np.polyval(row[16:8:-1], t))
                    for row in figure8 for t in np.linspace(0.0, row[0], 50)), strict=True)
-    high = [p for p in track if p[2] > 0.95]
-    assert min(p[0] for p in high) == pytest.approx(start[0] + min(xs), abs=0.05)
-    assert max(p[0] for p in high) == pytest.approx(start[0] + max(xs), abs=0.05)
-    assert min(p[1] for p in high) == pytest.approx(start[1] + min(ys), abs=0.05)
-    assert max(p[1] for p in high) == pytest.approx(start[1] + max(ys), abs=0.05)
+    high = np.array([p for p in track if p[2] > 0.95])
+    flown = [high[:, 0].min(), high[:, 0].max(), high[:, 1].min(), high[:, 1].max()]
+    planned = [start[0] + min(xs), start[0] + max(xs), start[1] + min(ys), start[1] + max(ys)]
+    misses = np.round(np.subtract(flown, planned), 3).tolist()
+    print(f"{hil_sitl.options.plant}: extremes off the pieces' by {misses} m (x min, x max, y min, y max)")
+    assert np.abs(misses).max() <= FIGURE_8_TOLERANCE_M[hil_sitl.options.plant], misses
     assert hil_sitl.path_m > 7.5  # 6.1 m of figure 8, 1 m up, 1 m down
     assert hil_sitl.position()[2] < 0.05
     assert hil_sitl.commander.refused == 0
+
+
+def test_hil_sitl_flies_the_flying_plant_unless_told_ideal() -> None:
+    assert build_parser().parse_args(["sitl"]).plant == "flying"
+    assert build_parser().parse_args(["sitl", "--plant", "ideal"]).plant == "ideal"
