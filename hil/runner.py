@@ -61,7 +61,7 @@ from hil.budgets.table import failure_lines, format_table
 from hil.dut.base import Dut, DutInfo, DutLinkLostError, DutSetup, LogBlocks
 from hil.dut.configure import ENGAGE_PARAM, law_on_s
 from hil.dut.registry import live_kind
-from hil.flight import dut_body
+from hil.flight import dut_body, neighbour_positions
 from hil.link import capacity
 from hil.link import frames as lf
 from hil.link.formation_table import encode_table
@@ -82,9 +82,11 @@ LOG_BLOCKS: LogBlocks = {
     "fc": (100, ("fc.controlRate", "fc.P2PRate", "fc.lawRuns", "fc.p2pRx", "fc.latCount", "fc.latP99")),
     "state": (10, ("stateEstimate.x", "stateEstimate.y", "stateEstimate.z", "fc.rxRate", "fc.spSeq",
                    "fc.spStatus", "fc.ralStatus")),
+    "velocity": (10, ("stateEstimate.vx", "stateEstimate.vy", "stateEstimate.vz")),
 }
 """Log blocks: (period ms, variables); each fits one CRTP log packet, variables judged together
-share a block. The rates are 500 ms statsCnt averages, so 100 ms samples them finely enough."""
+share a block. The rates are 500 ms statsCnt averages, so 100 ms samples them finely enough. The
+flying plant's controller flies on ``state``'s and ``velocity``'s estimate (hil.flight)."""
 REALTIME_STATE_PERIOD_MS = 20
 """The state block's period on a real-time link (50 Hz instead of 100): there every packet counts
 against the link (a Crazyradio carries about 500/s, hil/link/capacity.py), and 50 Hz still gives
@@ -96,10 +98,12 @@ high-water mark once a second (fixtures/budgets/hardware.toml; the app refreshes
 
 def bench_log_blocks(lockstep: bool) -> LogBlocks:
     """LOG_BLOCKS as the bench starts them: in lockstep as they are, in real time with the state
-    block at REALTIME_STATE_PERIOD_MS and the app's APP_BLOCK."""
+    block at REALTIME_STATE_PERIOD_MS, without the velocity block (another 50 packets/s would not
+    fit a Crazyradio: there the plant's controller flies on the estimated position and the true
+    velocity) and with the app's APP_BLOCK."""
     if lockstep:
         return LOG_BLOCKS
-    return {**LOG_BLOCKS, "state": (REALTIME_STATE_PERIOD_MS, LOG_BLOCKS["state"][1]), **APP_BLOCK}
+    return {"fc": LOG_BLOCKS["fc"], "state": (REALTIME_STATE_PERIOD_MS, LOG_BLOCKS["state"][1]), **APP_BLOCK}
 
 
 @dataclass(frozen=True)
@@ -279,7 +283,8 @@ class _Loop:
         self.rec = rec
         self.options = options
         sc = scenario
-        self.plant: Body = dut_body(sc, sc.seed if options.seed is None else options.seed)
+        self.plant: Body = dut_body(sc, sc.seed if options.seed is None else options.seed,
+                                    lambda: neighbour_positions(self.world))  # washed by the neighbours
         self.world = World(sc, seed=options.seed, dut_position=self.plant.position,
                            dut_attitude=lambda t: self.plant.body(t).attitude)  # the antenna pattern's pose
         self.lockstep = "lockstep" in dut.info.features
@@ -389,6 +394,7 @@ class _Loop:
             samples, self._samples = self._samples, []
         for block, dut_ms, values in samples:
             self.rec.put(recorder.log_sample, t_ns, block, dut_ms, values)
+            self.plant.estimate(t_end, self.scheduler.bench_s(dut_ms * 1000), values)
         self.plant.commit(t_end)
         self.t_s = t_end
         self.record_problems(window)
