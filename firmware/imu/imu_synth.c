@@ -22,6 +22,29 @@ static float uniform(imu_synth_t *s)
   return ((float)(next_u64(s) >> 40) + 1.0f) / 16777216.0f;
 }
 
+/* cos x and sin x without libm's trigonometry: the synthesiser runs on the Crazyflie's sensors task,
+ * whose 1,200-byte stack newlib's cosf/sinf range reduction would nearly fill (docs/crazyflie.md §12).
+ * The Taylor series at x / 2^k (|x / 2^k| <= 1/8, error below 1e-9), doubled back k times; k <= 7 for
+ * every argument here (|x| <= 2 pi), which keeps the result within 2e-6 of libm's. */
+static void cos_sin(float x, float *c, float *s)
+{
+  int k = 0;
+  while (fabsf(x) > 0.125f && k < 30) {
+    x *= 0.5f;
+    k++;
+  }
+  const float x2 = x * x;
+  float cc = 1.0f - x2 / 2.0f * (1.0f - x2 / 12.0f * (1.0f - x2 / 30.0f * (1.0f - x2 / 56.0f)));
+  float ss = x * (1.0f - x2 / 6.0f * (1.0f - x2 / 20.0f * (1.0f - x2 / 42.0f)));
+  for (; k > 0; k--) {
+    const float c2 = cc * cc - ss * ss;
+    ss = 2.0f * ss * cc;
+    cc = c2;
+  }
+  *c = cc;
+  *s = ss;
+}
+
 static float normal(imu_synth_t *s)
 {
   if (s->has_spare) {
@@ -29,10 +52,11 @@ static float normal(imu_synth_t *s)
     return s->spare;
   }
   const float r = sqrtf(-2.0f * logf(uniform(s)));
-  const float a = TWO_PI * uniform(s);
-  s->spare = r * sinf(a);
+  float c, sn;
+  cos_sin(TWO_PI * uniform(s), &c, &sn);
+  s->spare = r * sn;
   s->has_spare = true;
-  return r * cosf(a);
+  return r * c;
 }
 
 void imu_synth_init(imu_synth_t *s, uint32_t seed)
@@ -94,7 +118,9 @@ static void propagate(float q[4], const float omega[3], float h)
   if (!(half > 0.0f)) {
     return;
   }
-  const float c = cosf(half), k = sinf(half) / rate;
+  float c, sn;
+  cos_sin(half, &c, &sn);
+  const float k = sn / rate;
   const float d[4] = {c, wx * k, wy * k, wz * k};
   const float a[4] = {q[0], q[1], q[2], q[3]};
   q[0] = a[0] * d[0] - a[1] * d[1] - a[2] * d[2] - a[3] * d[3];
