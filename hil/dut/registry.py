@@ -13,6 +13,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from hil.dut.base import DutError, DutKind, LiveKind
+from hil.dut.cfhost import CfhostDut
 from hil.dut.cflib_dut import CflibDut
 from hil.dut.rtt_dut import RttDut
 from hil.dut.sitl import SitlDut
@@ -41,6 +42,11 @@ KINDS: tuple[DutKind, ...] = (
     LiveKind("rtt", "rtt://", "crazyflie", _CRAZYFLIE,
              "rtt://<host>:<port>?cflib=<cflib URI>: a Crazyflie's link frames over SWD (OpenOCD's RTT "
              "server, make rtt-server), params and logs over cflib (real time)", RTT, RttDut.open),
+    LiveKind("cfhost", "cfhost", "cfhost", frozenset({"live"}),
+             "cfhost: the Crazyflie app with Bitcraze's Loco, TDoA, Kalman and CRTP code on the host "
+             "(cf-hostapp over UDP, started by the bench; real time)", UDP, CfhostDut.open),
+    LiveKind("cfhost-san", "cfhost-san", "cfhost", frozenset({"live"}),
+             "cfhost-san: cfhost built with ASan and UBSan (real time)", UDP, CfhostDut.open),
     REPLAY,
     NONE,
 )

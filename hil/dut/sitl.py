@@ -28,22 +28,27 @@ from hil.dut.cflib_dut import CflibDut
 REPO = Path(__file__).resolve().parents[2]
 BINARY = Path("build/fw/sitl/cf-sitl")
 """Repo-relative path of the binary (the make target of the same name builds it)."""
-READY = re.compile(r"^cf-sitl ready (udp://127\.0\.0\.1:\d+) radio-id 0x([0-9a-f]{2})$")
 READY_FORM = "cf-sitl ready udp://127.0.0.1:<port> radio-id 0x<id>"
+"""The readiness line (cf-hostapp, hil.dut.cfhost, prints it with its own name first)."""
 READY_TIMEOUT_S = 20.0
 STOP_TIMEOUT_S = 5.0
 
 
 def build_sitl() -> Path:
     """``make -s build/fw/sitl/cf-sitl`` (a no-op when up to date); the binary's path."""
+    return build(BINARY, "cf-sitl")
+
+
+def build(binary: Path, program: str) -> Path:
+    """``make -s <binary>`` (repo-relative; a no-op when up to date); the binary's path."""
     try:
-        done = subprocess.run(["make", "-s", str(BINARY)], cwd=REPO, capture_output=True, text=True,
+        done = subprocess.run(["make", "-s", str(binary)], cwd=REPO, capture_output=True, text=True,
                               check=False)
     except FileNotFoundError as error:
-        raise DutError(f"cannot build cf-sitl: {error}") from error
+        raise DutError(f"cannot build {program}: {error}") from error
     if done.returncode != 0:
-        raise DutError(f"building cf-sitl failed:\n{done.stdout}{done.stderr}")
-    return REPO / BINARY
+        raise DutError(f"building {program} failed:\n{done.stdout}{done.stderr}")
+    return REPO / binary
 
 
 def check_binary(binary: Path, dut: str) -> Path:
@@ -58,23 +63,23 @@ def check_binary(binary: Path, dut: str) -> Path:
     return binary.resolve()
 
 
-def build_id(binary: Path) -> str:
-    """``cf-sitl sha256:<first 16 hex digits of the binary's SHA-256>``."""
-    return f"cf-sitl sha256:{hashlib.sha256(binary.read_bytes()).hexdigest()[:16]}"
+def build_id(binary: Path, program: str = "cf-sitl") -> str:
+    """``<program> sha256:<first 16 hex digits of the binary's SHA-256>``."""
+    return f"{program} sha256:{hashlib.sha256(binary.read_bytes()).hexdigest()[:16]}"
 
 
 def launch(binary: Path, radio_id: int, seed: int, stderr: IO[str], *, lockstep: bool,
-           who: str = "cf-sitl:") -> tuple[subprocess.Popen[str], str]:
+           who: str = "cf-sitl:", program: str = "cf-sitl") -> tuple[subprocess.Popen[str], str]:
     """Start ``binary`` on a free port (``--lockstep`` or real time), with ``--exit-on-stdin-eof``:
     it dies with the bench, which holds its stdin. Returns the process and its URI once its
-    readiness line came (DutError, the process killed, if it did not or named another radio id;
-    ``who`` starts the message)."""
+    readiness line (READY_FORM, ``program`` first) came (DutError, the process killed, if it did
+    not or named another radio id; ``who`` starts the message)."""
     process = subprocess.Popen(
         [str(binary), "--port", "0", "--radio-id", f"0x{radio_id:02x}", "--seed", str(seed),
          *(["--lockstep"] if lockstep else []), "--exit-on-stdin-eof"],
         stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=stderr, text=True)
     try:
-        return process, _ready(process, radio_id, stderr, who)
+        return process, _ready(process, radio_id, stderr, who, program)
     except DutError:
         if process.poll() is None:
             process.kill()
@@ -82,20 +87,22 @@ def launch(binary: Path, radio_id: int, seed: int, stderr: IO[str], *, lockstep:
         raise
 
 
-def _ready(process: subprocess.Popen[str], radio_id: int, stderr: IO[str], who: str) -> str:
+def _ready(process: subprocess.Popen[str], radio_id: int, stderr: IO[str], who: str, program: str) -> str:
+    form = READY_FORM.replace("cf-sitl", program, 1)
+    ready = re.compile(rf"^{re.escape(program)} ready (udp://127\.0\.0\.1:\d+) radio-id 0x([0-9a-f]{{2}})$")
     stdout = process.stdout
     if stdout is None:
         raise DutError("cf-sitl: no stdout pipe")
     with selectors.DefaultSelector() as selector:
         selector.register(stdout, selectors.EVENT_READ)
         if not selector.select(READY_TIMEOUT_S):
-            raise DutError(f"{who} printed no readiness line ({READY_FORM}) within {READY_TIMEOUT_S:g} s")
+            raise DutError(f"{who} printed no readiness line ({form}) within {READY_TIMEOUT_S:g} s")
     line = stdout.readline().strip()
-    match = READY.match(line)
+    match = ready.match(line)
     if match is None:
         code = process.poll()
         ended = f", then exited with code {code}" if code is not None else ""
-        raise DutError(f"{who} printed {line!r} instead of {READY_FORM!r}{ended}{stderr_text(stderr)}")
+        raise DutError(f"{who} printed {line!r} instead of {form!r}{ended}{stderr_text(stderr)}")
     if int(match.group(2), 16) != radio_id:
         raise DutError(f"{who} asked for radio id 0x{radio_id:02x}, got 0x{match.group(2)}")
     return match.group(1)
@@ -112,6 +119,9 @@ def stderr_text(stderr: IO[str] | None) -> str:
 
 class SitlDut(CflibDut):
     """cf-sitl as the DUT, with the radio id of the scenario's DUT agent."""
+
+    PROGRAM = "cf-sitl"
+    """The program's name (its readiness line, its build id, messages)."""
 
     def __init__(self, kind: LiveKind, radio_id: int, seed: int, cache_dir: Path,
                  binary: Path | None = None) -> None:
@@ -139,7 +149,7 @@ class SitlDut(CflibDut):
 
     def alive(self) -> str | None:
         if self.process is not None and (code := self.process.poll()) is not None:
-            return f"cf-sitl exited with code {code}{self._stderr_text()}"
+            return f"{self.PROGRAM} exited with code {code}{self._stderr_text()}"
         return super().alive()
 
     def kill(self) -> None:
@@ -174,5 +184,5 @@ class SitlDut(CflibDut):
         return stderr_text(self._stderr)
 
 
-__all__ = ["BINARY", "READY_FORM", "REPO", "SitlDut", "build_id", "build_sitl", "check_binary", "launch",
-           "stderr_text"]
+__all__ = ["BINARY", "READY_FORM", "REPO", "SitlDut", "build", "build_id", "build_sitl", "check_binary",
+           "launch", "stderr_text"]

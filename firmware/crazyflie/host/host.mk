@@ -4,7 +4,7 @@
 # firmware tree, unmodified: locodeck.c and the three algorithms it lists (lpsTdoa3Tag.c,
 # lpsTdoa2Tag.c, lpsTwrTag.c), the TDoA engine, libdw1000, the three CMSIS statistics functions
 # lpsTwrTag.c calls, and the FreeRTOS kernel with its POSIX port; from here: the fake DW1000
-# (firmware/crazyflie/dw1000) under a deck shim (host_deck.c), two shim headers (shim/: the STM32
+# (firmware/crazyflie/dw1000) under a deck shim (host_deck.c; tests/host_stubs.c for the modules it leaves out), two shim headers (shim/: the STM32
 # types locodeck.c names, a host FreeRTOSConfig.h), the test harness (tests/test_loco_host.c) and
 # its checker (loco_host_check.py, against emulator/tdoa_engine.py).
 #
@@ -30,7 +30,8 @@ FW_CFH_OUT  := $(FW_BUILD)/crazyflie/host
 FW_CFH_BINS := $(FW_CFH_OUT)/plain/test_loco_host $(FW_CFH_OUT)/san/test_loco_host
 FW_CFH_TREE := $(FW_CFH_OUT)/tree
 FW_CFH_AUTOCONF_STAMP := $(FW_CFH_OUT)/autoconf.stamp
-FW_CFH_OWN_SRCS := $(FW_CFH_DIR)/host_deck.c $(FW_CFH_DIR)/tests/test_loco_host.c $(FW_DW_SRCS)
+FW_CFH_OWN_SRCS := $(FW_CFH_DIR)/host_deck.c $(FW_CFH_DIR)/tests/test_loco_host.c $(FW_CFH_DIR)/tests/host_stubs.c \
+                   $(FW_DW_SRCS)
 FW_CFH_OWN_HDRS := $(FW_CFH_DIR)/host_deck.h $(wildcard $(FW_CFH_DIR)/shim/*.h) $(FW_DW_HDRS)
 
 FW_CFH_SRC_DIR = $(CF_FIRMWARE_DIR)/src

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* The deck SPI/GPIO/EXTI shim for the host build of Bitcraze's Loco path (host_deck.h), and the
- * platform functions that path calls from modules the host build does not compile. */
+/* The deck SPI/GPIO/EXTI shim for the host builds of Bitcraze's Loco path (host_deck.h), the
+ * console and assertion functions, and the memory FreeRTOS's statically allocated idle and timer
+ * tasks run on (configSUPPORT_STATIC_ALLOCATION, as in the tree's FreeRTOSConfig.h). */
 #include "host_deck.h"
 
 #include <stdarg.h>
@@ -9,14 +10,10 @@
 
 #include "FreeRTOS.h"
 #include "task.h"
+#include "timers.h"
 #include "deck.h"
-#include "log.h"
 #include "cfassert.h"
-#include "configblock.h"
 #include "console.h"
-#include "crtp_localization_service.h"
-#include "mem.h"
-#include "system.h"
 
 fake_dw1000_t host_dw1000;
 
@@ -94,22 +91,13 @@ void SYSCFG_EXTILineConfig(uint8_t port_source, uint8_t pin_source)
 
 void EXTI_Init(EXTI_InitTypeDef *init) { (void)init; }
 
-/* system.c: the self-test passed long ago (docs/crazyflie.md §1.5). */
-void systemWaitStart(void) {}
-
-/* mem.c, log.c: nothing reads the deck's memory; the estimate the TDoA3 tag would transmit in
- * hybrid mode is 0. crtp_localization_service.c: TWR ranges go nowhere. */
-void memoryRegisterHandler(const MemoryHandlerDef_t *handlerDef) { (void)handlerDef; }
-logVarId_t logGetVarId(const char *group, const char *name)
+/* The Loco line's handler, as the STM32's EXTI would run it for a software interrupt (the app's
+ * dw1000_bus.c raises it on a rising fake IRQ; docs/crazyflie.md §4.1). */
+void EXTI_GenerateSWInterrupt(uint32_t EXTI_Line)
 {
-  (void)group;
-  (void)name;
-  return 0;
-}
-float logGetFloat(logVarId_t varid)
-{
-  (void)varid;
-  return 0.0f;
+  if (EXTI_Line == EXTI_Line11) {
+    EXTI11_Callback();
+  }
 }
 
 /* console.c, eprintf.c: DEBUG_PRINT is eprintf(consolePutchar, ...); both go to stderr with the C
@@ -131,18 +119,6 @@ int eprintf(putc_t putcf, const char *fmt, ...)
   return n;
 }
 
-/* configblock.c: the default radio address (lpsTwrTag.c takes its tag address from it). */
-uint64_t configblockGetRadioAddress(void)
-{
-  return 0xE7E7E7E7E7ull;
-}
-
-void locSrvSendRangeFloat(uint8_t id, float range)
-{
-  (void)id;
-  (void)range;
-}
-
 void assertFail(char *exp, char *file, int line)
 {
   fprintf(stderr, "assert failed: %s at %s:%d\n", exp, file, line);
@@ -153,4 +129,22 @@ void vAssertCalled(const char *file, unsigned long line)
 {
   fprintf(stderr, "FreeRTOS assert at %s:%lu\n", file, line);
   abort();
+}
+
+static StaticTask_t idle_tcb, timer_tcb;
+static StackType_t idle_stack[configMINIMAL_STACK_SIZE];
+static StackType_t timer_stack[configTIMER_TASK_STACK_DEPTH];
+
+void vApplicationGetIdleTaskMemory(StaticTask_t **tcb, StackType_t **stack, uint32_t *words)
+{
+  *tcb = &idle_tcb;
+  *stack = idle_stack;
+  *words = configMINIMAL_STACK_SIZE;
+}
+
+void vApplicationGetTimerTaskMemory(StaticTask_t **tcb, StackType_t **stack, uint32_t *words)
+{
+  *tcb = &timer_tcb;
+  *stack = timer_stack;
+  *words = configTIMER_TASK_STACK_DEPTH;
 }

@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
 /* FreeRTOS configuration for the host (POSIX port) build of Bitcraze's Loco path: the
  * Crazyflie's src/config/FreeRTOSConfig.h where it matters to the deck code (1 ms tick, six
- * priorities, mutexes, notifications, its M2T/T2M macros), the POSIX port's needs elsewhere
+ * priorities, mutexes, notifications, static allocation, its M2T/T2M macros, cfassert.h), the POSIX port's needs elsewhere
  * (docs/crazyflie.md §9.2; the port's caveats: §9.4). */
 #ifndef FREERTOS_CONFIG_H
 #define FREERTOS_CONFIG_H
@@ -9,6 +9,7 @@
 #include <stdint.h>
 
 #include "config.h"
+#include "cfassert.h"
 
 #define configUSE_PREEMPTION 1
 #define configUSE_IDLE_HOOK 0
@@ -33,7 +34,7 @@
 #define configUSE_MUTEXES 1
 #define configUSE_RECURSIVE_MUTEXES 1
 #define configUSE_COUNTING_SEMAPHORES 1
-#define configSUPPORT_STATIC_ALLOCATION 0
+#define configSUPPORT_STATIC_ALLOCATION 1
 #define configSUPPORT_DYNAMIC_ALLOCATION 1
 #define configQUEUE_REGISTRY_SIZE 10
 #define configUSE_APPLICATION_TASK_TAG 1

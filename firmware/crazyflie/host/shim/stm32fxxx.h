@@ -8,6 +8,10 @@
 
 typedef enum { DISABLE = 0, ENABLE = 1 } FunctionalState;
 typedef struct GPIO_TypeDef GPIO_TypeDef; /* deck_constants.h names it; never used here */
+/* motors.h (through platform.h) names these; never used on the host. */
+typedef struct TIM_TypeDef TIM_TypeDef;
+typedef struct DMA_Stream_TypeDef DMA_Stream_TypeDef;
+typedef struct TIM_OCInitTypeDef TIM_OCInitTypeDef;
 
 typedef enum { EXTI_Mode_Interrupt = 0x00, EXTI_Mode_Event = 0x04 } EXTIMode_TypeDef;
 typedef enum { EXTI_Trigger_Rising = 0x08, EXTI_Trigger_Falling = 0x0C } EXTITrigger_TypeDef;
@@ -35,7 +39,20 @@ typedef struct {
 #define SPI_BaudRatePrescaler_128 ((uint16_t)0x0030)
 #define SPI_BaudRatePrescaler_256 ((uint16_t)0x0038)
 
+/* estimator.c asks the Cortex-M's SCB whether it runs in an interrupt: on the host, never (the
+ * deck's interrupt callback runs from a task, docs/crazyflie.md §9.4). */
+typedef struct {
+  volatile uint32_t ICSR;
+} host_scb_t;
+extern host_scb_t host_scb;
+#define SCB (&host_scb)
+#ifndef SCB_ICSR_VECTACTIVE_Msk
+#define SCB_ICSR_VECTACTIVE_Msk 0x1FFUL
+#endif
+
 void SYSCFG_EXTILineConfig(uint8_t port_source, uint8_t pin_source);
 void EXTI_Init(EXTI_InitTypeDef *init);
+/* The app's fake DW1000 bus raises the Loco IRQ line in software (host_deck.c: the line's handler). */
+void EXTI_GenerateSWInterrupt(uint32_t EXTI_Line);
 
 #endif

@@ -1,0 +1,12 @@
+/* SPDX-License-Identifier: GPL-3.0-or-later */
+/* The host app's stabilizer (host_stabilizer.c): what stabilizer.c and the sensors task do for the
+ * estimator on a Crazyflie, without the controller and the motors. */
+#ifndef HOST_STABILIZER_H
+#define HOST_STABILIZER_H
+
+#include <stdint.h>
+
+/* The IMU's offsets drawn from seed; creates the 1 kHz task (stabilizer.c's priority). */
+void host_stabilizer_init(uint32_t seed);
+
+#endif

@@ -1,0 +1,109 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+# cf-hostapp: the Crazyflie app (firmware/crazyflie/app/src) on the host, with the Bitcraze code it
+# runs with on a Crazyflie, in real time on FreeRTOS's POSIX port. The DUT kind `cfhost`
+# (hil/dut/cfhost.py) starts it and talks to it with cflib over udp://, as to a Crazyflie.
+#
+#   build/fw/crazyflie/host/plain/cf-hostapp, san/…   plain and under ASan+UBSan (all of it)
+#   crazyflie-hostapp-test                            tests/firmware/test_cf_hostapp.py: both
+#                                                     builds, each a short live run (make test)
+#
+# What runs (docs/crazyflie.md §11):
+#  - the app, unmodified: link_task.c, glue_core.c (the core way), setpoint_capture.c,
+#    dw1000_bus.c, with firmware/link, firmware/core and the fake DW1000; motors_off.c is left out
+#    (nothing on the host drives a motor);
+#  - from the pinned tree, unmodified (CF_FIRMWARE_DIR): the Loco path of host.mk (locodeck.c, the
+#    three algorithms, the TDoA engine, libdw1000), the estimator (estimator.c with the Kalman and
+#    complementary estimators, kalman_core and every mm_*, the outlier filters, the supervisor and
+#    sub-sampler), the CRTP stack (crtp.c, crtpservice.c, platformservice.c, app_channel.c, mem.c,
+#    crtp_mem.c, log.c,
+#    param_logic.c, param_task.c, worker.c), the commander (commander.c, crtp_commander*.c with the
+#    high-level commander's planner), their CMSIS-DSP and the FreeRTOS kernel with its POSIX port;
+#  - host shims (this directory): host_deck.c (deck SPI, pins, EXTI), host_link.c (a
+#    crtpLinkOperations on UDP, one CRTP packet per datagram as cflib's udp:// driver speaks),
+#    host_platform.c (usecTimestamp, configblock, system start, storage, the platform's strings),
+#    host_stabilizer.c (a 1 kHz stabilizer: the IMU synthesised from the bench's PLANT_STATE by
+#    cf-sitl's sensor model, firmware/sitl/bitcraze/imu.c, then stateEstimator() as stabilizer.c
+#    calls it; the stateEstimate log group), host_app.c (main: system start as system.c and
+#    comm.c order it) and host_sections.ld (the log, param, deck and event-trigger tables the tree's
+#    linker script gathers, INSERTed into the host's default script).
+# Bitcraze's and FreeRTOS's files build with -w (host.mk says why); the project's with warnings
+# as errors, the tree's headers as system headers. firmware/imu is named here, not through imu.mk's
+# variables: imu.mk is included after this file. The tree's stamps are the prerequisites, never
+# its files (host.mk's comment).
+
+FW_CFHA_OUT  := $(FW_CFH_OUT)
+FW_CFHA_BINS := $(FW_CFHA_OUT)/plain/cf-hostapp $(FW_CFHA_OUT)/san/cf-hostapp
+FW_CFHA_APP  := firmware/crazyflie/app/src
+FW_CFHA_SHIM_SRCS := $(addprefix $(FW_CFH_DIR)/,host_deck.c host_link.c host_platform.c host_stabilizer.c host_app.c)
+FW_CFHA_OWN_SRCS := $(FW_CFHA_SHIM_SRCS) \
+  $(addprefix $(FW_CFHA_APP)/,link_task.c glue_core.c setpoint_capture.c dw1000_bus.c) \
+  $(wildcard firmware/link/*.c) $(wildcard firmware/core/src/*.c) $(FW_DW_SRCS) \
+  $(wildcard firmware/imu/*.c) firmware/sitl/bitcraze/imu.c
+FW_CFHA_OWN_HDRS := $(wildcard $(FW_CFH_DIR)/*.h $(FW_CFH_DIR)/shim/*.h $(FW_CFHA_APP)/*.h firmware/link/*.h \
+  firmware/core/include/*.h firmware/core/src/*.h) firmware/sitl/bitcraze/imu.h $(FW_DW_HDRS) \
+  $(wildcard firmware/imu/*.h)
+FW_CFHA_LDSCRIPT := $(FW_CFH_DIR)/host_sections.ld
+FW_CFHA_OWN_INC := -I$(FW_CFH_DIR) -I$(FW_CFH_DIR)/shim -I$(FW_CFHA_APP) -Ifirmware/link -Ifirmware/core/include \
+  -Ifirmware/core/src -Ifirmware/sitl/bitcraze $(FW_DW_INC) -Ifirmware/imu
+# Calls of the app (link_task.c) and of the shims into Bitcraze's code that the linker's --wrap
+# routes as the Crazyflie build does (firmware/crazyflie/crazyflie.mk: CF_APP_WRAPS, the motor
+# wraps aside), and the two host-only ones (host_stabilizer.c says why): link_rx_feed (the body
+# states for the IMU) and link_tx_hello_ack (announcing PLANT_STATE).
+FW_CFHA_WRAPS := spiExchange digitalRead digitalWrite commanderSetSetpoint link_rx_feed link_tx_hello_ack
+fw_cfha_comma := ,
+# -no-pie: param_logic.c and platformservice.c hold addresses in uint32_t, which a non-PIE image's
+# static data and code fit (cf2 is a 32-bit target).
+FW_CFHA_LDFLAGS = -no-pie -Wl,-T,$(FW_CFHA_LDSCRIPT) $(addprefix -Wl$(fw_cfha_comma)--wrap=,$(FW_CFHA_WRAPS)) -lpthread -lm
+
+FW_CFHA_SRC_DIR = $(CF_FIRMWARE_DIR)/src
+FW_CFHA_TREE_INC = $(FW_CFH_TREE_INC) $(FW_CFHA_SRC_DIR)/modules/interface/controller
+FW_CFHA_BITCRAZE_SRCS = \
+  $(filter-out %/tdoaEngineInstance.c %/statsCnt.c %/clockCorrectionEngine.c,$(FW_CFH_BITCRAZE_SRCS)) \
+  $(addprefix $(FW_CFHA_SRC_DIR)/modules/src/,tdoaEngineInstance.c crtp.c crtpservice.c platformservice.c \
+    app_channel.c mem.c crtp_mem.c log.c param_logic.c param_task.c worker.c commander.c crtp_commander.c \
+    crtp_commander_generic.c crtp_commander_rpyt.c crtp_commander_high_level.c planner.c pptraj.c \
+    pptraj_compressed.c estimator/estimator.c estimator/estimator_kalman.c \
+    estimator/estimator_complementary.c estimator/position_estimator_altitude.c sensfusion6.c \
+    axis3fSubSampler.c kalman_supervisor.c eventtrigger.c outlierfilter/outlierFilterTdoa.c \
+    outlierfilter/outlierFilterLighthouse.c) \
+  $(wildcard $(FW_CFHA_SRC_DIR)/modules/src/kalman_core/*.c) \
+  $(addprefix $(FW_CFHA_SRC_DIR)/utils/src/,statsCnt.c clockCorrectionEngine.c filter.c crc32.c num.c \
+    rateSupervisor.c) \
+  $(addprefix $(FW_CFH_CMSIS)/DSP/Source/,CommonTables/arm_common_tables.c FastMathFunctions/arm_cos_f32.c \
+    FastMathFunctions/arm_sin_f32.c MatrixFunctions/arm_mat_mult_f32.c \
+    MatrixFunctions/arm_mat_inverse_f32.c     MatrixFunctions/arm_mat_scale_f32.c MatrixFunctions/arm_mat_trans_f32.c)
+
+FW_TEST_TARGETS += crazyflie-hostapp-test
+
+.PHONY: crazyflie-hostapp-test cf-hostapp
+
+cf-hostapp: $(FW_CFHA_OUT)/plain/cf-hostapp
+
+crazyflie-hostapp-test: $(FW_CFHA_BINS) | $(VENV_STAMP) $(FW_PLANT_LIB)
+	$(PY) -m pytest -q -p no:cacheprovider tests/firmware/test_cf_hostapp.py
+
+.SECONDARY: $(FW_CFHA_OUT)/plain/bitcraze_app.a $(FW_CFHA_OUT)/san/bitcraze_app.a
+
+# The firmware's version.c, made from the tree's template as its build makes it
+# (tools/make/versionTemplate.py), with the pinned commit's revision: the firmware.* params.
+FW_CFHA_VERSION_SED = -e 's/{local_revision}/0/' -e 's/{revision}/$(CF_FIRMWARE_COMMIT)/' \
+  -e 's/{tag}/$(CF_FIRMWARE_REF) host/' -e 's/{branch}//' -e 's/{modified}/false/' \
+  -e 's/{productionRelease}/false/' -e 's/{irevision0}/0x$(shell printf %.8s $(CF_FIRMWARE_COMMIT))/' \
+  -e 's/{irevision1}/0x$(shell printf %.4s $(patsubst $(shell printf %.8s $(CF_FIRMWARE_COMMIT))%,%,$(CF_FIRMWARE_COMMIT)))/'
+
+$(FW_CFHA_OUT)/%/bitcraze_app.a: $(FW_CFH_AUTOCONF_STAMP) $(wildcard $(FW_CFH_DIR)/shim/*.h) $(FW_CFH_DIR)/hostapp.mk
+	@rm -rf $(@D)/bitcraze_app && mkdir -p $(@D)/bitcraze_app
+	@sed $(FW_CFHA_VERSION_SED) '$(FW_CFHA_SRC_DIR)/utils/src/version.vtpl' > $(@D)/bitcraze_app/version.c
+	@echo "crazyflie host app ($*): compiling $(words $(FW_CFHA_BITCRAZE_SRCS)) files of $(CF_FIRMWARE_DIR)"
+	@set -e; for src in $(FW_CFHA_BITCRAZE_SRCS); do \
+	  $(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS_$*) $(FW_CFH_DEFS) -I$(FW_CFH_DIR)/shim \
+	    $(addprefix -I,$(FW_CFHA_TREE_INC)) -c -o $(@D)/bitcraze_app/$$(basename $$src .c).o $$src; \
+	  done
+	@$(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS_$*) $(addprefix -I,$(FW_CFHA_TREE_INC)) -c -o $(@D)/bitcraze_app/version.o \
+	  $(@D)/bitcraze_app/version.c
+	@rm -f $@ && ar rcs $@ $(@D)/bitcraze_app/*.o
+
+$(FW_CFHA_OUT)/%/cf-hostapp: $(FW_CFHA_OWN_SRCS) $(FW_CFHA_OWN_HDRS) $(FW_CFHA_LDSCRIPT) $(FW_CFHA_OUT)/%/bitcraze_app.a
+	$(HOST_CC) $(FW_CFH_OWN_CFLAGS_$*) $(FW_CFH_DEFS) $(FW_CFHA_OWN_INC) \
+	  $(addprefix -isystem ,$(FW_CFHA_TREE_INC)) -o $@ $(FW_CFHA_OWN_SRCS) \
+	  -Wl,--whole-archive $(@D)/bitcraze_app.a -Wl,--no-whole-archive $(FW_CFHA_LDFLAGS)
