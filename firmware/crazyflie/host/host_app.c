@@ -8,7 +8,8 @@
  *   cf-hostapp [--port N] [--radio-id 0xNN] [--seed N] [--exit-on-stdin-eof]
  *
  * Binds 127.0.0.1, port 19850 by default (--port 0: a free one), and prints one line on stdout
- * once bound, before the scheduler starts:
+ * once every service is up (a packet that came earlier could find its port without a handler, and
+ * crtp.c drops those: cflib, which does not retry its memory query, would then never connect):
  *     cf-hostapp ready udp://127.0.0.1:<port> radio-id 0x<id>
  * (the form cf-sitl prints, firmware/sitl/main.c). --seed draws the IMU's offsets and noise.
  * --exit-on-stdin-eof: exits (code 0) when stdin reaches end of file, so the bench, which holds the
@@ -63,6 +64,8 @@ extern const DeckDriver *driver_dwm1000_deck;
 void appMain(void); /* link_task.c */
 
 static uint32_t seed;
+static int bound_port;
+static unsigned long radio_id = DEFAULT_RADIO_ID;
 
 static void app_task(void *arg)
 {
@@ -90,6 +93,8 @@ static void system_task(void *arg)
   host_stabilizer_init(seed);
   xTaskCreate(app_task, "app", APP_STACK_WORDS, NULL, APP_PRIORITY, NULL);
   host_platform_started();
+  printf("cf-hostapp ready udp://127.0.0.1:%d radio-id 0x%02lx\n", bound_port, radio_id);
+  fflush(stdout);
   vTaskDelete(NULL);
 }
 
@@ -123,7 +128,7 @@ static unsigned long number(const char *flag, const char *text, unsigned long ma
 
 int main(int argc, char **argv)
 {
-  unsigned long port = DEFAULT_PORT, radio_id = DEFAULT_RADIO_ID;
+  unsigned long port = DEFAULT_PORT;
   bool exit_on_eof = false;
   for (int i = 1; i < argc; i++) {
     const char *a = argv[i];
@@ -141,8 +146,8 @@ int main(int argc, char **argv)
     }
   }
   host_platform_init((uint8_t)radio_id);
-  int bound = host_link_open((uint16_t)port);
-  if (bound < 0) {
+  bound_port = host_link_open((uint16_t)port);
+  if (bound_port < 0) {
     fprintf(stderr, "cf-hostapp: cannot bind 127.0.0.1:%lu: %s\n", port, strerror(errno));
     return 1;
   }
@@ -150,8 +155,6 @@ int main(int argc, char **argv)
   if (exit_on_eof) {
     xTaskCreate(stdin_task, "stdin", configMINIMAL_STACK_SIZE, NULL, 0, NULL);
   }
-  printf("cf-hostapp ready udp://127.0.0.1:%d radio-id 0x%02lx\n", bound, radio_id);
-  fflush(stdout);
   vTaskStartScheduler();
   return 1;
 }

@@ -55,6 +55,18 @@ void host_platform_started(void)
   started = true;
 }
 
+/* The POSIX port's idle task spins (a whole core) while no task is ready; as FreeRTOS's own POSIX
+ * demo does, it sleeps instead, here a fraction of a tick: the next tick's signal, or any task
+ * made ready, ends the sleep (configIDLE_SHOULD_YIELD: the hook runs only when no other
+ * idle-priority task, such as platformservice.c's, is ready). */
+#define IDLE_SLEEP_NS 500000L
+void vApplicationIdleHook(void);
+void vApplicationIdleHook(void)
+{
+  const struct timespec ts = {0, IDLE_SLEEP_NS};
+  nanosleep(&ts, NULL);
+}
+
 /* usec_time.c: microseconds since start (the Crazyflie's TIM7 count). */
 void usecTimerInit(void) {}
 uint64_t usecTimestamp(void)

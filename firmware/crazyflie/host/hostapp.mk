@@ -91,12 +91,15 @@ FW_CFHA_VERSION_SED = -e 's/{local_revision}/0/' -e 's/{revision}/$(CF_FIRMWARE_
   -e 's/{productionRelease}/false/' -e 's/{irevision0}/0x$(shell printf %.8s $(CF_FIRMWARE_COMMIT))/' \
   -e 's/{irevision1}/0x$(shell printf %.4s $(patsubst $(shell printf %.8s $(CF_FIRMWARE_COMMIT))%,%,$(CF_FIRMWARE_COMMIT)))/'
 
+# The idle task sleeps (host_platform.c): every file, FreeRTOS's tasks.c included, sees the hook on.
+FW_CFHA_DEFS := $(FW_CFH_DEFS) -DconfigUSE_IDLE_HOOK=1
+
 $(FW_CFHA_OUT)/%/bitcraze_app.a: $(FW_CFH_AUTOCONF_STAMP) $(wildcard $(FW_CFH_DIR)/shim/*.h) $(FW_CFH_DIR)/hostapp.mk
 	@rm -rf $(@D)/bitcraze_app && mkdir -p $(@D)/bitcraze_app
 	@sed $(FW_CFHA_VERSION_SED) '$(FW_CFHA_SRC_DIR)/utils/src/version.vtpl' > $(@D)/bitcraze_app/version.c
 	@echo "crazyflie host app ($*): compiling $(words $(FW_CFHA_BITCRAZE_SRCS)) files of $(CF_FIRMWARE_DIR)"
 	@set -e; for src in $(FW_CFHA_BITCRAZE_SRCS); do \
-	  $(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS_$*) $(FW_CFH_DEFS) -I$(FW_CFH_DIR)/shim \
+	  $(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS_$*) $(FW_CFHA_DEFS) -I$(FW_CFH_DIR)/shim \
 	    $(addprefix -I,$(FW_CFHA_TREE_INC)) -c -o $(@D)/bitcraze_app/$$(basename $$src .c).o $$src; \
 	  done
 	@$(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS_$*) $(addprefix -I,$(FW_CFHA_TREE_INC)) -c -o $(@D)/bitcraze_app/version.o \
@@ -104,6 +107,6 @@ $(FW_CFHA_OUT)/%/bitcraze_app.a: $(FW_CFH_AUTOCONF_STAMP) $(wildcard $(FW_CFH_DI
 	@rm -f $@ && ar rcs $@ $(@D)/bitcraze_app/*.o
 
 $(FW_CFHA_OUT)/%/cf-hostapp: $(FW_CFHA_OWN_SRCS) $(FW_CFHA_OWN_HDRS) $(FW_CFHA_LDSCRIPT) $(FW_CFHA_OUT)/%/bitcraze_app.a
-	$(HOST_CC) $(FW_CFH_OWN_CFLAGS_$*) $(FW_CFH_DEFS) $(FW_CFHA_OWN_INC) \
+	$(HOST_CC) $(FW_CFH_OWN_CFLAGS_$*) $(FW_CFHA_DEFS) $(FW_CFHA_OWN_INC) \
 	  $(addprefix -isystem ,$(FW_CFHA_TREE_INC)) -o $@ $(FW_CFHA_OWN_SRCS) \
 	  -Wl,--whole-archive $(@D)/bitcraze_app.a -Wl,--no-whole-archive $(FW_CFHA_LDFLAGS)

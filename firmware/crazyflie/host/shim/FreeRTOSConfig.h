@@ -12,7 +12,10 @@
 #include "cfassert.h"
 
 #define configUSE_PREEMPTION 1
+/* cf-hostapp sets it to 1 (host_platform.c: the idle task sleeps instead of spinning). */
+#ifndef configUSE_IDLE_HOOK
 #define configUSE_IDLE_HOOK 0
+#endif
 #define configUSE_TICK_HOOK 0
 #define configTICK_RATE_HZ_RAW 1000
 #define configTICK_RATE_HZ ((TickType_t)configTICK_RATE_HZ_RAW)
