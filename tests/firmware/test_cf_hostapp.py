@@ -1,0 +1,71 @@
+# SPDX-License-Identifier: GPL-3.0-or-later
+"""cf-hostapp, the Crazyflie app on the host with Bitcraze's Loco, TDoA, Kalman and CRTP code
+(firmware/crazyflie/host/hostapp.mk), through its DUT kinds (hil.dut.cfhost): both builds, and a
+short live run of lps_static's hw variant on the ASan+UBSan build, in real time (about 15 s):
+cflib connects and finds the bench's log and param names, the injected frames reach Bitcraze's
+Kalman filter through the fake DW1000 (the estimate converges on the plant), the neighbours' P2P
+frames reach the core, and every P2P frame the core transmits comes back upstream byte-exact as
+a P2P frame of the DUT. Run by ``make crazyflie-hostapp-test`` (``make test``)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from emulator.codecs.p2p import decode_frame, encode_frame
+from emulator.scenario import load_scenario
+from hil.budgets import metrics as m
+from hil.budgets.evaluate import Run
+from hil.dut.cfhost import BINARIES
+from hil.dut.sitl import REPO, build
+from hil.recording import Recording
+from hil.runner import RunOptions, run_scenario
+
+SCENARIO, VARIANT = "lps_static", "hw"
+RUN_S = 10.0
+SETTLED_S = 3.0
+"""The estimate is judged from here (the Kalman filter starts at the origin)."""
+LIMIT_M = 0.10
+"""lps_static.position_rmse's limit (fixtures/budgets)."""
+COUNTERS = {"app": (500, ("hil.injected", "hil.queueFull", "hil.upDropped", "fc.p2pRx", "fc.p2pTx",
+                          "hostapp.bodies"))}
+
+
+def test_both_builds_are_executables() -> None:
+    for spec, binary in BINARIES.items():
+        path = build(binary, spec)
+        assert path == REPO / binary
+        assert os.access(path, os.X_OK)
+
+
+def test_a_short_live_run_on_the_sanitizer_build(tmp_path: Path) -> None:
+    scenario = load_scenario(SCENARIO, VARIANT)
+    result = run_scenario(SCENARIO, VARIANT, RunOptions(dut="cfhost-san", record_dir=tmp_path, report=False,
+                                                        duration_s=RUN_S, extra_log_blocks=COUNTERS))
+    assert result.failure is None
+    recording = Recording.open(result.path)
+    assert recording.provenance["dut"] == "cfhost"
+    _, _, n = recording.log("app")
+    assert n["hil.injected"][-1] > 1000
+    assert n["hil.queueFull"][-1] == 0
+    assert n["hil.upDropped"][-1] == 0
+    assert n["hostapp.bodies"][-1] > 0
+    assert n["fc.p2pRx"][-1] > 0
+
+    run = Run(recording)
+    t_est, est = run.signals("x", "y", "z")
+    t_truth, truth = run.truth()
+    settled = t_est >= SETTLED_S
+    error = m.tracking_rmse(t_est[settled], np.column_stack(est)[settled], t_truth, truth, "xy")
+    assert error.samples > 100
+    assert error.value <= LIMIT_M
+
+    sent = list(recording.dut_p2p())
+    assert len(sent) > 0
+    assert abs(len(sent) - n["fc.p2pTx"][-1]) <= 2
+    for frame in sent:
+        decoded = decode_frame(frame.data)
+        assert decoded.sender_id == scenario.dut.radio_id
+        assert encode_frame(decoded) == frame.data
