@@ -110,3 +110,8 @@ $(FW_CFHA_OUT)/%/cf-hostapp: $(FW_CFHA_OWN_SRCS) $(FW_CFHA_OWN_HDRS) $(FW_CFHA_L
 	$(HOST_CC) $(FW_CFH_OWN_CFLAGS_$*) $(FW_CFHA_DEFS) $(FW_CFHA_OWN_INC) \
 	  $(addprefix -isystem ,$(FW_CFHA_TREE_INC)) -o $@ $(FW_CFHA_OWN_SRCS) \
 	  -Wl,--whole-archive $(@D)/bitcraze_app.a -Wl,--no-whole-archive $(FW_CFHA_LDFLAGS)
+
+# `make hil DUT=cfhost` (or cfhost-san) builds its binary before the run (the DUT kind would
+# build it too, hil/dut/cfhost.py).
+FW_BUILD_TARGETS += $(if $(filter cfhost,$(DUT)),$(FW_CFHA_OUT)/plain/cf-hostapp) \
+                    $(if $(filter cfhost-san,$(DUT)),$(FW_CFHA_OUT)/san/cf-hostapp)
