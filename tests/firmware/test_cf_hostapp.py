@@ -47,7 +47,7 @@ def test_a_short_live_run_on_the_sanitizer_build(tmp_path: Path) -> None:
     assert result.failure is None
     recording = Recording.open(result.path)
     assert recording.provenance["dut"] == "cfhost"
-    _, _, n = recording.log("app")
+    t_log, _, n = recording.log("app")
     assert n["hil.injected"][-1] > 1000
     assert n["hil.queueFull"][-1] == 0
     assert n["hil.upDropped"][-1] == 0
@@ -64,7 +64,10 @@ def test_a_short_live_run_on_the_sanitizer_build(tmp_path: Path) -> None:
 
     sent = list(recording.dut_p2p())
     assert len(sent) > 0
-    assert abs(len(sent) - n["fc.p2pTx"][-1]) <= 2
+    # every frame the core counted by the last counter sample reached the bench (give or take the
+    # ones in flight around that sample)
+    before = sum(1 for frame in sent if frame.t_s <= t_log[-1])
+    assert abs(before - n["fc.p2pTx"][-1]) <= 2
     for frame in sent:
         decoded = decode_frame(frame.data)
         assert decoded.sender_id == scenario.dut.radio_id

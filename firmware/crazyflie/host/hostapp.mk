@@ -93,16 +93,21 @@ FW_CFHA_VERSION_SED = -e 's/{local_revision}/0/' -e 's/{revision}/$(CF_FIRMWARE_
 
 # The idle task sleeps (host_platform.c): every file, FreeRTOS's tasks.c included, sees the hook on.
 FW_CFHA_DEFS := $(FW_CFH_DEFS) -DconfigUSE_IDLE_HOOK=1
+# Bitcraze's files store words through byte pointers into packed CRTP packets (platformservice.c's
+# protocol version, log.c, param_logic.c): the Cortex-M4 allows unaligned word access, so UBSan's
+# alignment check is off for them (it stays on for the project's files).
+FW_CFHA_BITCRAZE_CFLAGS_plain := $(FW_CFH_BITCRAZE_CFLAGS_plain)
+FW_CFHA_BITCRAZE_CFLAGS_san   := $(FW_CFH_BITCRAZE_CFLAGS_san) -fno-sanitize=alignment
 
 $(FW_CFHA_OUT)/%/bitcraze_app.a: $(FW_CFH_AUTOCONF_STAMP) $(wildcard $(FW_CFH_DIR)/shim/*.h) $(FW_CFH_DIR)/hostapp.mk
 	@rm -rf $(@D)/bitcraze_app && mkdir -p $(@D)/bitcraze_app
 	@sed $(FW_CFHA_VERSION_SED) '$(FW_CFHA_SRC_DIR)/utils/src/version.vtpl' > $(@D)/bitcraze_app/version.c
 	@echo "crazyflie host app ($*): compiling $(words $(FW_CFHA_BITCRAZE_SRCS)) files of $(CF_FIRMWARE_DIR)"
 	@set -e; for src in $(FW_CFHA_BITCRAZE_SRCS); do \
-	  $(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS_$*) $(FW_CFHA_DEFS) -I$(FW_CFH_DIR)/shim \
+	  $(HOST_CC) $(FW_CFHA_BITCRAZE_CFLAGS_$*) $(FW_CFHA_DEFS) -I$(FW_CFH_DIR)/shim \
 	    $(addprefix -I,$(FW_CFHA_TREE_INC)) -c -o $(@D)/bitcraze_app/$$(basename $$src .c).o $$src; \
 	  done
-	@$(HOST_CC) $(FW_CFH_BITCRAZE_CFLAGS_$*) $(addprefix -I,$(FW_CFHA_TREE_INC)) -c -o $(@D)/bitcraze_app/version.o \
+	@$(HOST_CC) $(FW_CFHA_BITCRAZE_CFLAGS_$*) $(addprefix -I,$(FW_CFHA_TREE_INC)) -c -o $(@D)/bitcraze_app/version.o \
 	  $(@D)/bitcraze_app/version.c
 	@rm -f $@ && ar rcs $@ $(@D)/bitcraze_app/*.o
 
