@@ -5,11 +5,16 @@ short live run of lps_static's hw variant on the ASan+UBSan build, in real time 
 cflib connects and finds the bench's log and param names, the injected frames reach Bitcraze's
 Kalman filter through the fake DW1000 (the estimate converges on the plant), the neighbours' P2P
 frames reach the core, and every P2P frame the core transmits comes back upstream byte-exact as
-a P2P frame of the DUT. Run by ``make crazyflie-hostapp-test`` (``make test``)."""
+a P2P frame of the DUT; and a burst the link cannot carry comes back as ERROR frames. Run by
+``make crazyflie-hostapp-test`` (``make test``)."""
 
 from __future__ import annotations
 
+import contextlib
 import os
+import socket
+import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -19,7 +24,8 @@ from emulator.scenario import load_scenario
 from hil.budgets import metrics as m
 from hil.budgets.evaluate import Run
 from hil.dut.cfhost import BINARIES
-from hil.dut.sitl import REPO, build
+from hil.dut.sitl import REPO, build, launch
+from hil.link import frames as lf
 from hil.recording import Recording
 from hil.runner import RunOptions, run_scenario
 
@@ -29,6 +35,13 @@ SETTLED_S = 3.0
 """The estimate is judged from here (the Kalman filter starts at the origin)."""
 LIMIT_M = 0.10
 """lps_static.position_rmse's limit (fixtures/budgets)."""
+APP_CHANNEL = 0xD2
+"""The CRTP header of the app channel (port 13, channel 2)."""
+BURST = 5000
+"""UWB frames sent back to back, unpaced: far more than the socket's and CRTP's queues hold."""
+LOSS_CODES = {lf.ErrorCode.SEQ_GAP, lf.ErrorCode.SEQ_STALE, lf.ErrorCode.ORPHAN_CONT,
+              lf.ErrorCode.INTERRUPTED, lf.ErrorCode.QUEUE_FULL}
+"""The ERROR codes that report packets lost on the way (firmware/LINK_FRAMES.md §5)."""
 COUNTERS = {"app": (500, ("hil.injected", "hil.queueFull", "hil.upDropped", "fc.p2pRx", "fc.p2pTx",
                           "hostapp.bodies"))}
 
@@ -72,3 +85,40 @@ def test_a_short_live_run_on_the_sanitizer_build(tmp_path: Path) -> None:
         decoded = decode_frame(frame.data)
         assert decoded.sender_id == scenario.dut.radio_id
         assert encode_frame(decoded) == frame.data
+
+
+def test_a_burst_the_link_cannot_carry_is_reported() -> None:
+    """The frames lost on the way (the UDP socket's buffer, crtp.c's port queue) are reported by the
+    app's link task as sequence ERROR frames upstream, as a Crazyflie reports them. The app's own
+    QUEUE_FULL (its injection FIFO, the app channel's 10 slots) is not reached on the host: the app
+    task (priority 3) drains the app channel faster than the CRTP tasks feed it."""
+    binary = build(BINARIES["cfhost"], "cf-hostapp")
+    with tempfile.TemporaryFile("w+") as stderr:
+        process, uri = launch(binary, 0x26, 1, stderr, lockstep=False, program="cf-hostapp")
+        try:
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+                sock.connect(("127.0.0.1", int(uri.rsplit(":", 1)[1])))
+                sock.settimeout(0.5)
+                sender = lf.Sender()
+                for packet in sender.packets(lf.Hello()):
+                    sock.send(bytes((APP_CHANNEL,)) + packet)
+                frame = bytes(range(30))
+                for i in range(BURST):
+                    for packet in sender.uwb_rx(frame, 1000 * i, 0):
+                        sock.send(bytes((APP_CHANNEL,)) + packet)
+                up = lf.Reassembler(lf.UP)
+                events: list[object] = []
+                deadline = time.monotonic() + 5.0
+                with contextlib.suppress(TimeoutError):
+                    while time.monotonic() < deadline:
+                        data = sock.recv(64)
+                        if data[0] == APP_CHANNEL:
+                            events += up.feed(data[1:])
+        finally:
+            assert process.stdin is not None
+            process.stdin.close()
+            process.wait(timeout=5)
+    assert any(isinstance(e, lf.HelloAck) for e in events)
+    errors = [e for e in events if isinstance(e, lf.ErrorReport)]
+    assert errors
+    assert {e.code for e in errors} <= LOSS_CODES

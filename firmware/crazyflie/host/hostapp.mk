@@ -4,8 +4,10 @@
 # (hil/dut/cfhost.py) starts it and talks to it with cflib over udp://, as to a Crazyflie.
 #
 #   build/fw/crazyflie/host/plain/cf-hostapp, san/…   plain and under ASan+UBSan (all of it)
-#   crazyflie-hostapp-test                            tests/firmware/test_cf_hostapp.py: both
-#                                                     builds, each a short live run (make test)
+#   crazyflie-hostapp-test                            tests/firmware/test_cf_hostapp.py alone (both
+#                                                     builds, a short live run on the sanitizer
+#                                                     build, a burst: about 20 s). make test builds
+#                                                     both binaries and its pytest run collects it.
 #
 # What runs (docs/crazyflie.md §11):
 #  - the app, unmodified: link_task.c, glue_core.c (the core way), setpoint_capture.c,
@@ -73,7 +75,7 @@ FW_CFHA_BITCRAZE_SRCS = \
     FastMathFunctions/arm_sin_f32.c MatrixFunctions/arm_mat_mult_f32.c \
     MatrixFunctions/arm_mat_inverse_f32.c     MatrixFunctions/arm_mat_scale_f32.c MatrixFunctions/arm_mat_trans_f32.c)
 
-FW_TEST_TARGETS += crazyflie-hostapp-test
+FW_TEST_TARGETS += $(FW_CFHA_BINS)
 
 .PHONY: crazyflie-hostapp-test cf-hostapp
 
