@@ -4,9 +4,9 @@
 # firmware tree, unmodified: locodeck.c and the three algorithms it lists (lpsTdoa3Tag.c,
 # lpsTdoa2Tag.c, lpsTwrTag.c), the TDoA engine, libdw1000, the three CMSIS statistics functions
 # lpsTwrTag.c calls, and the FreeRTOS kernel with its POSIX port; from here: the fake DW1000
-# (firmware/crazyflie/dw1000) under a deck shim (host_deck.c; tests/host_stubs.c for the modules it leaves out), two shim headers (shim/: the STM32
-# types locodeck.c names, a host FreeRTOSConfig.h), the test harness (tests/test_loco_host.c) and
-# its checker (loco_host_check.py, against emulator/tdoa_engine.py).
+# (firmware/crazyflie/dw1000) under a deck shim (host_deck.c), shim headers (shim/: the STM32
+# types locodeck.c names, a host FreeRTOSConfig.h), the test harness (tests/test_loco_host.c,
+# tests/host_stubs.c for the platform functions of the modules it leaves out) and its checker (loco_host_check.py, against emulator/tdoa_engine.py).
 #
 #   build/fw/crazyflie/host/plain/test_loco_host, san/…   the harness (input: frames; output:
 #                                            records), plain and under ASan+UBSan (all of it)

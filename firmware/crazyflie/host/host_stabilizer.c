@@ -130,7 +130,8 @@ static void stabilizer_task(void *arg)
 void host_stabilizer_init(uint32_t seed)
 {
   sitl_imu_init(&imu, seed);
-  xTaskCreate(stabilizer_task, STABILIZER_TASK_NAME, STABILIZER_TASK_STACKSIZE, NULL, STABILIZER_TASK_PRI, NULL);
+  xTaskCreate(stabilizer_task, STABILIZER_TASK_NAME, STABILIZER_TASK_STACKSIZE, NULL, STABILIZER_TASK_PRI,
+              NULL);
 }
 
 /* supervisor.c (two are declared without a prototype in supervisor.h) */

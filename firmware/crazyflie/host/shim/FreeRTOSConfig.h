@@ -1,7 +1,7 @@
 /* SPDX-License-Identifier: GPL-3.0-or-later */
-/* FreeRTOS configuration for the host (POSIX port) build of Bitcraze's Loco path: the
- * Crazyflie's src/config/FreeRTOSConfig.h where it matters to the deck code (1 ms tick, six
- * priorities, mutexes, notifications, static allocation, its M2T/T2M macros, cfassert.h), the POSIX port's needs elsewhere
+/* FreeRTOS configuration for the host (POSIX port) builds of Bitcraze's code: the Crazyflie's
+ * src/config/FreeRTOSConfig.h where it matters to that code (1 ms tick, six priorities, mutexes,
+ * notifications, static allocation, its M2T/T2M macros, cfassert.h), the POSIX port's needs elsewhere
  * (docs/crazyflie.md §9.2; the port's caveats: §9.4). */
 #ifndef FREERTOS_CONFIG_H
 #define FREERTOS_CONFIG_H
