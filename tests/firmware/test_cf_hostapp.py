@@ -43,7 +43,7 @@ LOSS_CODES = {lf.ErrorCode.SEQ_GAP, lf.ErrorCode.SEQ_STALE, lf.ErrorCode.ORPHAN_
               lf.ErrorCode.INTERRUPTED, lf.ErrorCode.QUEUE_FULL}
 """The ERROR codes that report packets lost on the way (firmware/LINK_FRAMES.md §5)."""
 COUNTERS = {"app": (500, ("hil.injected", "hil.queueFull", "hil.upDropped", "fc.p2pRx", "fc.p2pTx",
-                          "hostapp.bodies"))}
+                          "hil.plantStates"))}
 
 
 def test_both_builds_are_executables() -> None:
@@ -64,7 +64,7 @@ def test_a_short_live_run_on_the_sanitizer_build(tmp_path: Path) -> None:
     assert n["hil.injected"][-1] > 1000
     assert n["hil.queueFull"][-1] == 0
     assert n["hil.upDropped"][-1] == 0
-    assert n["hostapp.bodies"][-1] > 0
+    assert n["hil.plantStates"][-1] > 0
     assert n["fc.p2pRx"][-1] > 0
 
     run = Run(recording)

@@ -3,7 +3,7 @@
  * cf-hostapp: the bench's Crazyflie app (firmware/crazyflie/app/src, the core way) with
  * crazyflie-firmware's Loco deck driver, TDoA engine, Kalman estimator and CRTP stack, on
  * FreeRTOS's POSIX port in real time, reached over UDP as cflib reaches a Crazyflie (hostapp.mk
- * lists what runs; docs/crazyflie.md §11).
+ * lists what runs; docs/crazyflie.md §13).
  *
  *   cf-hostapp [--port N] [--radio-id 0xNN] [--seed N] [--exit-on-stdin-eof]
  *
@@ -11,7 +11,8 @@
  * once every service is up (a packet that came earlier could find its port without a handler, and
  * crtp.c drops those: cflib, which does not retry its memory query, would then never connect):
  *     cf-hostapp ready udp://127.0.0.1:<port> radio-id 0x<id>
- * (the form cf-sitl prints, firmware/sitl/main.c). --seed draws the IMU's offsets and noise.
+ * (the form cf-sitl prints, firmware/sitl/main.c). --seed is accepted and ignored, as on a
+ * Crazyflie the app seeds its IMU's noise with its radio address (link_task.c).
  * --exit-on-stdin-eof: exits (code 0) when stdin reaches end of file, so the bench, which holds the
  * pipe, takes the process with it however it ends.
  *
@@ -63,7 +64,6 @@
 extern const DeckDriver *driver_dwm1000_deck;
 void appMain(void); /* link_task.c */
 
-static uint32_t seed;
 static int bound_port;
 static unsigned long radio_id = DEFAULT_RADIO_ID;
 
@@ -90,7 +90,7 @@ static void system_task(void *arg)
   driver_dwm1000_deck->init(NULL);
   stateEstimatorInit(StateEstimatorTypeKalman);
   crtpMemInit();
-  host_stabilizer_init(seed);
+  host_stabilizer_init();
   xTaskCreate(app_task, "app", APP_STACK_WORDS, NULL, APP_PRIORITY, NULL);
   host_platform_started();
   printf("cf-hostapp ready udp://127.0.0.1:%d radio-id 0x%02lx\n", bound_port, radio_id);
@@ -139,7 +139,7 @@ int main(int argc, char **argv)
     } else if (i + 1 < argc && strcmp(a, "--radio-id") == 0) {
       radio_id = number(a, argv[++i], 255ul);
     } else if (i + 1 < argc && strcmp(a, "--seed") == 0) {
-      seed = (uint32_t)number(a, argv[++i], 0xFFFFFFFFul);
+      (void)number(a, argv[++i], 0xFFFFFFFFul); /* cf-sitl's flag: the app seeds its IMU itself */
     } else {
       fprintf(stderr, "usage: cf-hostapp [--port N] [--radio-id 0xNN] [--seed N] [--exit-on-stdin-eof]\n");
       return 2;

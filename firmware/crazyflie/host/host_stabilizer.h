@@ -4,9 +4,7 @@
 #ifndef HOST_STABILIZER_H
 #define HOST_STABILIZER_H
 
-#include <stdint.h>
-
-/* The IMU's offsets drawn from seed; creates the 1 kHz task (stabilizer.c's priority). */
-void host_stabilizer_init(uint32_t seed);
+/* The sensors' filters; creates the 1 kHz task (stabilizer.c's priority). */
+void host_stabilizer_init(void);
 
 #endif

@@ -9,25 +9,26 @@
 #                                                     build, a burst: about 20 s). make test builds
 #                                                     both binaries and its pytest run collects it.
 #
-# What runs (docs/crazyflie.md §11):
+# What runs (docs/crazyflie.md §13):
 #  - the app, unmodified: link_task.c, glue_core.c (the core way), setpoint_capture.c,
-#    dw1000_bus.c, with firmware/link, firmware/core and the fake DW1000; motors_off.c is left out
-#    (nothing on the host drives a motor);
+#    dw1000_bus.c, imu_plant.c (the IMU from the plant), with firmware/link, firmware/core,
+#    firmware/imu and the fake DW1000; motors_off.c and imu_wrap.c are left out (the host has no
+#    motors and no BMI088 driver to wrap);
 #  - from the pinned tree, unmodified (CF_FIRMWARE_DIR): the Loco path of host.mk (locodeck.c, the
 #    three algorithms, the TDoA engine, libdw1000), the estimator (estimator.c with the Kalman and
 #    complementary estimators, kalman_core and every mm_*, the outlier filters, the supervisor and
 #    sub-sampler), the CRTP stack (crtp.c, crtpservice.c, platformservice.c, app_channel.c, mem.c,
-#    crtp_mem.c, log.c,
-#    param_logic.c, param_task.c, worker.c), the commander (commander.c, crtp_commander*.c with the
-#    high-level commander's planner), their CMSIS-DSP and the FreeRTOS kernel with its POSIX port;
+#    crtp_mem.c, log.c, param_logic.c, param_task.c, worker.c), the commander (commander.c,
+#    crtp_commander*.c with the high-level commander's planner), their CMSIS-DSP and the FreeRTOS
+#    kernel with its POSIX port;
 #  - host shims (this directory): host_deck.c (deck SPI, pins, EXTI), host_link.c (a
 #    crtpLinkOperations on UDP, one CRTP packet per datagram as cflib's udp:// driver speaks),
 #    host_platform.c (usecTimestamp, configblock, system start, storage, the platform's strings),
-#    host_stabilizer.c (a 1 kHz stabilizer: the IMU synthesised from the bench's PLANT_STATE by
-#    cf-sitl's sensor model, firmware/sitl/bitcraze/imu.c, then stateEstimator() as stabilizer.c
-#    calls it; the stateEstimate log group), host_app.c (main: system start as system.c and
-#    comm.c order it) and host_sections.ld (the log, param, deck and event-trigger tables the tree's
-#    linker script gathers, INSERTed into the host's default script).
+#    host_stabilizer.c (a 1 kHz stabilizer: the sensors task's sample, the counts of imu_plant.c's
+#    sensor side, then stateEstimator() as stabilizer.c calls it; the stateEstimate log group),
+#    host_app.c (main: system start as system.c and comm.c order it) and host_sections.ld (the log,
+#    param, deck and event-trigger tables the tree's linker script gathers, INSERTed into the
+#    host's default script).
 # Bitcraze's and FreeRTOS's files build with -w (host.mk says why); the project's with warnings
 # as errors, the tree's headers as system headers. firmware/imu is named here, not through imu.mk's
 # variables: imu.mk is included after this file. The tree's stamps are the prerequisites, never
@@ -38,20 +39,19 @@ FW_CFHA_BINS := $(FW_CFHA_OUT)/plain/cf-hostapp $(FW_CFHA_OUT)/san/cf-hostapp
 FW_CFHA_APP  := firmware/crazyflie/app/src
 FW_CFHA_SHIM_SRCS := $(addprefix $(FW_CFH_DIR)/,host_deck.c host_link.c host_platform.c host_stabilizer.c host_app.c)
 FW_CFHA_OWN_SRCS := $(FW_CFHA_SHIM_SRCS) \
-  $(addprefix $(FW_CFHA_APP)/,link_task.c glue_core.c setpoint_capture.c dw1000_bus.c) \
+  $(addprefix $(FW_CFHA_APP)/,link_task.c glue_core.c setpoint_capture.c dw1000_bus.c imu_plant.c) \
   $(wildcard firmware/link/*.c) $(wildcard firmware/core/src/*.c) $(FW_DW_SRCS) \
-  $(wildcard firmware/imu/*.c) firmware/sitl/bitcraze/imu.c
+  $(wildcard firmware/imu/*.c)
 FW_CFHA_OWN_HDRS := $(wildcard $(FW_CFH_DIR)/*.h $(FW_CFH_DIR)/shim/*.h $(FW_CFHA_APP)/*.h firmware/link/*.h \
-  firmware/core/include/*.h firmware/core/src/*.h) firmware/sitl/bitcraze/imu.h $(FW_DW_HDRS) \
+  firmware/core/include/*.h firmware/core/src/*.h) $(FW_DW_HDRS) \
   $(wildcard firmware/imu/*.h)
 FW_CFHA_LDSCRIPT := $(FW_CFH_DIR)/host_sections.ld
 FW_CFHA_OWN_INC := -I$(FW_CFH_DIR) -I$(FW_CFH_DIR)/shim -I$(FW_CFHA_APP) -Ifirmware/link -Ifirmware/core/include \
-  -Ifirmware/core/src -Ifirmware/sitl/bitcraze $(FW_DW_INC) -Ifirmware/imu
-# Calls of the app (link_task.c) and of the shims into Bitcraze's code that the linker's --wrap
-# routes as the Crazyflie build does (firmware/crazyflie/crazyflie.mk: CF_APP_WRAPS, the motor
-# wraps aside), and the two host-only ones (host_stabilizer.c says why): link_rx_feed (the body
-# states for the IMU) and link_tx_hello_ack (announcing PLANT_STATE).
-FW_CFHA_WRAPS := spiExchange digitalRead digitalWrite commanderSetSetpoint link_rx_feed link_tx_hello_ack
+  -Ifirmware/core/src $(FW_DW_INC) -Ifirmware/imu
+# The linker's --wrap of Bitcraze's functions as the Crazyflie build wraps them
+# (firmware/crazyflie/crazyflie.mk: CF_APP_WRAPS), but for the motors' and the BMI088 driver's,
+# which the host does not build (host_stabilizer.c calls the app's imu_plant.c in their place).
+FW_CFHA_WRAPS := spiExchange digitalRead digitalWrite commanderSetSetpoint
 fw_cfha_comma := ,
 # -no-pie: param_logic.c and platformservice.c hold addresses in uint32_t, which a non-PIE image's
 # static data and code fit (cf2 is a 32-bit target).
