@@ -48,6 +48,8 @@ x, y with an absolute altitude."""
 ROW: Final = 16
 """Values per body in :meth:`Bodies.states`: pos (3), vel (3), acc (3), quat w x y z (4), omega (3)."""
 LIBRARY = Path(__file__).resolve().parents[1] / "build" / "fw" / "plant" / "libcfplant.so"
+SOURCES = Path(__file__).resolve().parents[1] / "firmware" / "plant"
+"""The library's own sources (its Bitcraze part changes only with the pinned tree)."""
 
 
 _FIELDS: Final = ("wobble_force_n", "wobble_torque_nm", "wobble_tau_s", "wash_radius_m", "wash_height_m",
@@ -96,12 +98,24 @@ _P = ctypes.c_void_p
 _U32 = ctypes.c_uint32
 
 
+def _check_fresh() -> None:
+    """Refuse a library older than a source it is built from: an interface that changed under an old
+    build would be called with the wrong arguments (a crash, not an error)."""
+    built = LIBRARY.stat().st_mtime
+    for source in sorted(SOURCES.glob("*.[ch]")):
+        if source.stat().st_mtime > built:
+            raise OSError(f"{LIBRARY}: built before the last change of firmware/plant/{source.name}: "
+                          "rebuild it (make build/fw/plant/libcfplant.so, which make test, make hil and "
+                          "make bench run)")
+
+
 @functools.cache
 def library() -> ctypes.CDLL:
     """The loaded plant library (loaded once)."""
     if not LIBRARY.is_file():
         raise FileNotFoundError(f"{LIBRARY}: not built (make build/fw/plant/libcfplant.so; make test, "
                                 "make hil and make bench build it)")
+    _check_fresh()
     lib = ctypes.CDLL(str(LIBRARY))
     lib.plant_body_size.restype = _U32
     lib.plant_ctl_state_size.restype = _U32

@@ -6,8 +6,9 @@ budgets (``over_seeds``, hil.budgets.spec) judged, the worst seeds' recordings k
 Modules: :mod:`~hil.sweep.stats` (the distributions and the verdict over seeds),
 :mod:`~hil.sweep.seeds` (one seeded run, the local process pool), :mod:`~hil.sweep.cluster` (the
 seeds as Ray tasks: ``--ray ADDRESS`` or ``--ray local``), :mod:`~hil.sweep.run` (the sweep: plan,
-run, keep the worst recordings, ``<run>_sweep.json``), :mod:`~hil.sweep.report` (what it prints), :mod:`~hil.sweep.thesis` (``hil thesis-table``: the thesis's
-experiments beside the sweeps' medians and p95s, the README's table).
+run, keep the worst recordings, ``<run>_sweep.json``), :mod:`~hil.sweep.report` (what it prints),
+:mod:`~hil.sweep.thesis` (``hil thesis-table``: the thesis's experiments beside the sweeps' medians
+and p95s, the README's table).
 """
 
 from hil.sweep.report import Replay, format_sweep

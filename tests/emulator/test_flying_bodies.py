@@ -4,6 +4,8 @@
 from __future__ import annotations
 
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -161,3 +163,19 @@ def test_the_controller_flies_on_the_estimate_errors_it_is_given() -> None:
     np.testing.assert_allclose(state[0, :3], (-0.2, 0.0, 1.1), atol=0.01)  # the estimate on the setpoint
     assert state[1, 3] == pytest.approx(-0.1, abs=0.01)  # the estimated velocity on the setpoint, 0
     assert state[1, 2] == pytest.approx(1.0, abs=0.01)
+
+
+def test_a_library_older_than_its_sources_is_refused_not_called(tmp_path: Path,
+                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """An interface changed under an old build would be called with the wrong arguments: a crash."""
+    from emulator import flight  # noqa: PLC0415 (its module attributes are patched)
+
+    source = tmp_path / "plant.c"
+    source.write_text("/* newer than the library */\n", encoding="utf-8")
+    built = flight.LIBRARY.stat().st_mtime
+    os.utime(source, (built + 10, built + 10))
+    monkeypatch.setattr(flight, "SOURCES", tmp_path)
+    with pytest.raises(OSError, match=r"built before the last change of firmware/plant/plant\.c: rebuild it"):
+        flight._check_fresh()
+    os.utime(source, (built - 10, built - 10))
+    flight._check_fresh()
