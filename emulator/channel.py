@@ -75,10 +75,13 @@ class ChannelParams:
     correlation: float = 0.9
     """AR(1) coefficient from one frame of a link to the next (0.9: about 10 frames, 0.2 s for an anchor),
     docs/uwb_realism.md §2."""
-    pattern_bias_m: float = 0.035
+    pattern_bias_m: float = 0.028
     """Standard deviation over directions of each device's antenna-pattern bias, metres. Sized with
-    ``hil channel-report`` so that the per-pair biases in flight spread with about 0.1 m,
-    docs/uwb_realism.md §2."""
+    ``hil channel-report`` on the static offsets of docs/uwb_realism.md §2 ("a constant offset of up to
+    about +-0.1 m"): over 5 seeds 90 % of the static per-pair offsets lie within 0.097 m (0.118 m
+    with the 0.035 m sized before on the flight spread alone, whose largest pair reached 0.17-0.20 m);
+    the flight spread of the level test circle is then 0.05-0.08 m against the published roughly
+    0.1 m (docs/uwb_realism.md §7)."""
     antenna_delay_error_m: float = 0.015
     """Standard deviation of each device's antenna-delay error (true delay minus the nominal K),
     metres: part of the constant static offset of docs/uwb_realism.md §2."""
@@ -90,11 +93,26 @@ class ChannelParams:
     """Of two frames overlapping at a receiver, the one whose power (free-space path loss) is at least
     this much above the other's is still received (capture, docs/uwb_realism.md §5); closer to each
     other both are lost."""
+    locked_capture_ratio_db: float = 0.0
+    """Of two frames overlapping at a receiver, the one whose preamble reached it first is still
+    received when its power is at least this much above the later one's: the DW1000 locks on to the
+    first preamble it detects and demodulates that frame to its end without searching for another
+    (DW1000 User Manual §4.1, the receive sequence), so a later frame that is not stronger is lost
+    there but does not destroy the first (docs/uwb_realism.md §5: destroying both overstates the
+    losses). 0 dB is calibrated with the thesis's P2P rate: ``rates_p2p_vs_hybrid`` n4_p2p gives 446
+    P2P frames/s (thesis ≈425/s, Fig. 3.10), against 262/s at 6 dB (``capture_ratio_db``, the
+    symmetric rule alone) and 291/s at 3 dB."""
     rx_turnaround_s: float = 0.0012
-    """After a receiver delivered a frame it hears nothing for this long: the MCU reads the frame and
-    its stamp, runs the engine and only then re-arms the receiver (docs/crazyflie.md §3, step 4;
-    docs/lps_tdoa3.md §7). Calibrated with ``hil channel-report`` on the tag's rate of about 200 TDoA/s
-    with 8 anchors, docs/uwb_realism.md §2."""
+    """After a tag's receiver delivered a TDoA3 anchor frame (or a frame of another kind) it hears
+    nothing for this long: the MCU reads the frame and its stamp, runs the engine and only then re-arms
+    the receiver (docs/crazyflie.md §3, step 4; docs/lps_tdoa3.md §7). Calibrated with
+    ``hil channel-report`` on the tag's rate of about 200 TDoA/s with 8 anchors, docs/uwb_realism.md §2."""
+    p2p_rx_turnaround_s: float = 0.0002
+    """The same after a P2P frame: the thesis firmware reads the frame and stores the 12-byte position
+    (and in p2p mode runs the law, about 800 instructions), with no TDoA engine, LPP or estimator work
+    (docs/lps_tdoa3.md §6.2). Calibrated with the thesis's P2P rate (Fig. 3.10, ≈425/s with 3
+    neighbours): ``rates_p2p_vs_hybrid`` n4_p2p gives 452, 446 and 456 P2P frames/s at 0.1, 0.2 and
+    0.3 ms, 269/s at 0.6 ms and 212/s at the TDoA3 frame's 1.2 ms."""
     anchor_rx_turnaround_s: float = 0.0
     """The same for an anchor (its node firmware only stores the packet's stamps before re-arming).
     0 by default: no published figure; an anchor's turnaround makes its losses coincide with the
@@ -194,7 +212,9 @@ _RANGES: Final = {
     "antenna_delay_error_m": 1.0,
     "survey_error_m": 1.0,
     "capture_ratio_db": 60.0,
+    "locked_capture_ratio_db": 60.0,
     "rx_turnaround_s": 0.01,
+    "p2p_rx_turnaround_s": 0.01,
     "anchor_rx_turnaround_s": 0.01,
     "outlier_scale_m": 100.0,
 }
@@ -208,6 +228,7 @@ NOISE_FREE: Final = ChannelParams(
     antenna_delay_error_m=0.0,
     survey_error_m=0.0,
     rx_turnaround_s=0.0,
+    p2p_rx_turnaround_s=0.0,
     outlier_probability=0.0,
     loss_probability=0.0,
     burst_enter_probability=0.0,
@@ -505,10 +526,12 @@ class AirSpace:
     until ``release`` says no frame set up later can reach it.
     """
 
-    def __init__(self, max_prop_s: float, enabled: bool, capture_db: float = math.inf) -> None:
+    def __init__(self, max_prop_s: float, enabled: bool, capture_db: float = math.inf,
+                 locked_db: float = math.inf) -> None:
         self.max_prop_s = max_prop_s
         self.enabled = enabled
         self.capture_db = capture_db
+        self.locked_db = locked_db
         self._recent: list[tuple[AirFrame, Sequence[str]]] = []
 
     def add(self, frame: AirFrame, receivers: Sequence[str], prop_s: Callable[[str, str], float],
@@ -523,7 +546,8 @@ class AirSpace:
                 continue
             if other.sender != sender:
                 _check_pair(frame, receivers, other, others, prop_s, margin, power_db,
-                            self.capture_db if power_db is not None else math.inf)
+                            self.capture_db if power_db is not None else math.inf,
+                            self.locked_db if power_db is not None else math.inf)
         self._recent.append((frame, receivers))
 
     def release(self, now_s: float) -> None:
@@ -536,7 +560,7 @@ class AirSpace:
 
 def _check_pair(a: AirFrame, a_receivers: Sequence[str], b: AirFrame, b_receivers: Sequence[str],
                 prop_s: Callable[[str, str], float], margin: float,
-                power_db: Callable[[str, str], float] | None, capture_db: float) -> None:
+                power_db: Callable[[str, str], float] | None, capture_db: float, locked_db: float) -> None:
     # Half duplex: each sender is deaf for its own [setup, end].
     pa = prop_s(a.sender, b.sender)
     if a.start_s + pa < b.end_s and a.end_s + pa > b.setup_s:
@@ -548,26 +572,30 @@ def _check_pair(a: AirFrame, a_receivers: Sequence[str], b: AirFrame, b_receiver
         return
     # Overlapping by more than any propagation delay, they collide at every receiver.
     certain = a.start_s + margin < b.end_s and b.start_s + margin < a.end_s
-    _mark_collisions(a, a_receivers, b, certain, prop_s, power_db, capture_db)
-    _mark_collisions(b, b_receivers, a, certain, prop_s, power_db, capture_db)
+    _mark_collisions(a, a_receivers, b, certain, prop_s, power_db, capture_db, locked_db)
+    _mark_collisions(b, b_receivers, a, certain, prop_s, power_db, capture_db, locked_db)
 
 
 def _mark_collisions(frame: AirFrame, receivers: Sequence[str], other: AirFrame, certain: bool,
                      prop_s: Callable[[str, str], float], power_db: Callable[[str, str], float] | None,
-                     capture_db: float) -> None:
+                     capture_db: float, locked_db: float) -> None:
     """Mark ``frame`` lost at each of its receivers where ``other`` overlaps it in air time, unless it
-    is at least ``capture_db`` stronger there."""
+    is at least ``capture_db`` stronger there, or at least ``locked_db`` stronger and first there."""
+    locking = locked_db < capture_db
     for rx in receivers:
         if rx in (frame.sender, other.sender):
             continue
-        if not certain:
+        df = do = 0.0
+        if not certain or locking:
             df = prop_s(frame.sender, rx)
             do = prop_s(other.sender, rx)
             if not (frame.start_s + df < other.end_s + do and other.start_s + do < frame.end_s + df):
                 continue
-        if (power_db is not None and capture_db < math.inf
-                and power_db(frame.sender, rx) - power_db(other.sender, rx) >= capture_db):
-            continue
+        if power_db is not None and capture_db < math.inf:
+            above = power_db(frame.sender, rx) - power_db(other.sender, rx)
+            if above >= capture_db or (locking and above >= locked_db
+                                       and frame.start_s + df < other.start_s + do):
+                continue
         frame.mark(rx, "collision")
 
 

@@ -95,6 +95,10 @@ P2P_TX_DELAY_S: Final = 500e-6
 MAX_RANGE_M: Final = 100.0
 """Bound on any device-to-device distance, for the air-time margins (UWB does not reach further)."""
 LOSS_CAUSES: Final = tuple(sorted(LOSS_PRIORITY, key=LOSS_PRIORITY.__getitem__))
+FRAME_KINDS: Final = ("tdoa3", "p2p", "other")
+"""The kinds of frame :attr:`WorldStats.at` counts apart (TDoA3 anchor frames, P2P frames, the rest)."""
+_FAULT: Final = len(LOSS_CAUSES)
+"""Index of the scenario's P2P-burst losses in a listener's loss counts (after LOSS_CAUSES)."""
 _THESIS_DELAY_MS: Final = 10
 # Module attributes the event loop uses for every event, bound once: compiled, a Final name is a
 # static of the module, where ``math.dist`` would be an attribute lookup at every call.
@@ -157,6 +161,10 @@ class WorldStats:
     """DUT frames injected for a time the world had already passed."""
     p2p_burst_losses: int = 0
     """P2P receptions lost to the scenario's ``p2p_loss`` bursts (emulator.faults), besides ``losses``."""
+    at: dict[str, dict[str, dict[str, int]]] = field(default_factory=dict)
+    """Per listening device and frame kind (FRAME_KINDS: ``"tdoa3"``, ``"p2p"``, ``"other"``): frames
+    ``"received"``, and the receptions lost by cause (LOSS_CAUSES, and ``"fault"`` for the scenario's
+    P2P bursts); a device and kind appear once a frame of that kind reached the device's link."""
 
     @property
     def receptions(self) -> int:
@@ -195,13 +203,16 @@ class _Device:
 class _Listener:
     """A device that processes frames of one kind from one sender, with what it needs for that."""
 
-    __slots__ = ("agent", "clock", "device", "link", "name", "observed", "pair", "radio", "received",
-                 "rx_dev", "stamped", "static_bias_ticks", "static_prop_s", "static_sigma_ticks", "tx_dev")
+    __slots__ = ("agent", "clock", "device", "kind", "link", "lost", "name", "observed", "pair", "radio",
+                 "received", "rx_dev", "stamped", "static_bias_ticks", "static_prop_s", "static_sigma_ticks",
+                 "tx_dev")
 
     def __init__(self, device: _Device, link: Link, clock: Dw1000Clock, static_prop_s: float,
                  radio: AnchorRadio | None, agent: int, observed: bool, tx_dev: Device, rx_dev: Device,
-                 pair: tuple[str, str]) -> None:
+                 pair: tuple[str, str], kind: int) -> None:
         self.device = device
+        self.kind = kind
+        """The frame kind (_TDOA3, _P2P, _OTHER) this listener processes."""
         self.name = device.name
         self.link = link
         self.clock = clock
@@ -224,6 +235,9 @@ class _Listener:
         self.stamped = radio is not None or observed
         self.received = 0
         """Frames delivered since :attr:`World.stats` last took the count (a native int in the hot loop)."""
+        self.lost = [0] * (len(LOSS_CAUSES) + 1)
+        """Receptions lost since :attr:`World.stats` last took the count, per LOSS_CAUSES index, then the
+        scenario's P2P bursts (_FAULT)."""
 
 
 class _OnAir:
@@ -259,6 +273,7 @@ class _OnAir:
 _TDOA3: Final = 0
 _P2P: Final = 1
 _OTHER: Final = 2
+_CAUSE_INDEX: Final = {cause: k for k, cause in enumerate(LOSS_CAUSES)}
 
 
 class _ThesisAgent:
@@ -290,12 +305,14 @@ class World:
         self._dut_position = dut_position if dut_position is not None else (lambda _t: start)
         self._now = 0.0
         self._max_prop = MAX_RANGE_M / SPEED_OF_LIGHT
-        self._air = AirSpace(self._max_prop, self.params.collisions, self.params.capture_ratio_db)
+        self._air = AirSpace(self._max_prop, self.params.collisions, self.params.capture_ratio_db,
+                             self.params.locked_capture_ratio_db)
         self._prop_s: Callable[[str, str], float] = self._prop
         self._power_db: Callable[[str, str], float] = self._power
         """The bound methods, made once (the air space asks for them with every frame)."""
         self._dut_attitude = dut_attitude
         self._turnaround = self.params.rx_turnaround_s
+        self._p2p_turnaround = self.params.p2p_rx_turnaround_s
         self._anchor_turnaround = self.params.anchor_rx_turnaround_s
         # The pending events of each kind, sorted by time and, at the same time, in the order they were
         # made (a new event goes after those at its time, _place): the times apart from the events, so
@@ -404,13 +421,21 @@ class World:
         losses["busy"] += self._lost_busy
         self._lost_bernoulli = self._lost_burst = self._lost_collision = self._lost_half_duplex = 0
         self._lost_busy = 0
+        at = self._stats.at
+        names = (*LOSS_CAUSES, "fault")
         for device in self._device.values():
             sent[device.name] += device.sent
             device.sent = 0
             for found in device.listeners:
                 for spec in found[0] if found is not None else ():
                     received[spec.name] += spec.received
+                    counts = at.setdefault(spec.name, {}).setdefault(
+                        FRAME_KINDS[spec.kind], dict.fromkeys(("received", *names), 0))
+                    counts["received"] += spec.received
                     spec.received = 0
+                    for k, n in enumerate(spec.lost):
+                        counts[names[k]] += n
+                    spec.lost = [0] * len(names)
         return self._stats
 
     @property
@@ -584,7 +609,7 @@ class World:
             device = self._device[rx]
             pair = (sender, rx) if sender < rx else (rx, sender)
             spec = _Listener(device, link, self._clocks[rx], prop, radio, agent, observed,
-                             self.channel.device(sender), self.channel.device(rx), pair)
+                             self.channel.device(sender), self.channel.device(rx), pair, kind)
             if static:
                 spec.static_bias_ticks, spec.static_sigma_ticks = self.channel.geometry.terms(
                     spec.tx_dev, spec.rx_dev, pair, self._device[sender].position, device.position, None,
@@ -636,7 +661,9 @@ class World:
         heard_from = on_air.sender_index if position is not None else -1
         returned_until = self._returned_until
         bursts = self._bursts if position is not None else None
-        turnaround, anchor_turnaround, shr = self._turnaround, self._anchor_turnaround, self._shr
+        shr = self._shr
+        turnaround = self._p2p_turnaround if position is not None else self._turnaround
+        anchor_turnaround = self._anchor_turnaround
         for i, spec in enumerate(on_air.listeners):
             link = spec.link
             cause = link.loss()  # every listener's link moves on by one frame, lost or not
@@ -648,6 +675,7 @@ class World:
                 cause = lost.get(spec.name, cause)
             if cause is not None:
                 self._count_loss(cause)
+                spec.lost[_CAUSE_INDEX[cause]] += 1
                 continue
             rearm = turnaround if device.radio is None else anchor_turnaround
             if rearm > 0.0:
@@ -655,6 +683,7 @@ class World:
             # A burst corrupts the frame after the receiver locked on to it: it is busy all the same.
             if bursts is not None and bursts.lost(spec.name, air.rmarker_s):
                 self._stats.p2p_burst_losses += 1
+                spec.lost[_FAULT] += 1
                 continue
             spec.received += 1
             stamp = -1
@@ -724,6 +753,7 @@ def _xyz(position: Sequence[float]) -> Vec3:
 
 
 __all__ = [
+    "FRAME_KINDS",
     "LOSS_CAUSES",
     "P2P_TX_DELAY_S",
     "WARMUP_S",

@@ -11,8 +11,12 @@ compared with the true distance difference. Two runs of ``seconds`` each:
 - *flight*: the tag flies a level horizontal circle (radius 0.5 m, 0.5 m/s) around that start: the
   spread of the per-pair biases (standard deviation of each pair's median over 1 s windows).
 
-Plus the clocks' largest drift and the share of collided frames some receiver still captured. Each
-statistic is printed beside its published value and the source (docs/uwb_realism.md).
+Plus the clocks' largest drift, the share of collided frames some receiver still captured, and what
+the tag receives in the static run: the P2P frames per second and the share of those sent to it that
+it lost, and every frame it received per second (its UWB receive events, TDoA3 and P2P). Each
+statistic is printed beside its published value and the source (docs/uwb_realism.md; the thesis's
+Fig. 3.10 rates, which the thesis measured with its own P2P policy and three neighbours: compared
+only for a scenario like that, ``[p2p] policy = "thesis"`` with three neighbours).
 """
 
 from __future__ import annotations
@@ -37,6 +41,13 @@ SKIP_S = 1.0
 CIRCLE_RADIUS_M = 0.5
 CIRCLE_SPEED_MPS = 0.5
 BIAS_WINDOW_S = 1.0
+THESIS_P2P_HZ = 425.0
+"""P2P frames received per second by a drone with 3 neighbours under the thesis's P2P policy (thesis
+§3.6.2, Fig. 3.10: the p2p-mode control rate, which equals the P2P rate)."""
+THESIS_UWB_HZ = 550.0
+"""Every UWB frame received per second by that drone (thesis §3.6.2, Fig. 3.10, p2p mode)."""
+THESIS_TOLERANCE = 0.3
+"""The thesis's rates are single measurements given as approximations: +-30 %."""
 
 
 @dataclass(frozen=True)
@@ -65,13 +76,26 @@ class _Run:
     """Per (Ar, An): (time, error in metres) of every measurement after SKIP_S."""
     measurements: int
     seconds: float
+    at_tag: dict[str, dict[str, int]]
+    """What reached the tag after SKIP_S, per frame kind: received and lost by cause (WorldStats.at)."""
+
+
+def _counts(world: World) -> dict[str, dict[str, int]]:
+    """The tag's reception counts so far, per frame kind (a copy)."""
+    return {kind: dict(counts) for kind, counts in world.stats.at.get(world.dut_name, {}).items()}
 
 
 def _feed(world: World, seconds: float, tag_at: Callable[[float], tuple[float, float, float]]) -> _Run:
     engine = TdoaEngine()
     anchors = {int(name[1:]): position for name, position in world.truth().anchors.items()}
     errors: dict[tuple[int, int], list[tuple[float, float]]] = defaultdict(list)
-    for reception in world.advance(seconds):
+    receptions = world.advance(SKIP_S)
+    before = _counts(world)
+    receptions += world.advance(seconds)
+    after = _counts(world)
+    at_tag = {kind: {key: n - before.get(kind, {}).get(key, 0) for key, n in counts.items()}
+              for kind, counts in after.items()}
+    for reception in receptions:
         frame = decode_frame(reception.frame)
         measurement = engine.process_frame(reception.rx_ticks, frame, int(reception.t_s * 1000))
         if measurement is None or not isinstance(frame.body, Tdoa3Packet) or reception.t_s < SKIP_S:
@@ -80,7 +104,7 @@ def _feed(world: World, seconds: float, tag_at: Callable[[float], tuple[float, f
         tag = tag_at(reception.t_s)
         true = math.dist(tag, anchors[an]) - math.dist(tag, anchors[ar])
         errors[(ar, an)].append((reception.t_s, measurement.distance_diff - true))
-    return _Run(errors, sum(len(v) for v in errors.values()), seconds - SKIP_S)
+    return _Run(errors, sum(len(v) for v in errors.values()), seconds - SKIP_S, at_tag)
 
 
 def _robust_sigma(values: list[float]) -> float:
@@ -120,6 +144,11 @@ def report(scenario: Scenario, seconds: float = 10.0, anchors_only: bool = False
     drift = max(abs(c.drift_ppm) for c in static_world.truth().clocks.values())
     collided = stats.losses["collision"]
     received = stats.receptions
+    p2p = static.at_tag.get("p2p", {})
+    p2p_received = p2p.get("received", 0)
+    p2p_offered = sum(p2p.values())
+    uwb_received = sum(counts.get("received", 0) for counts in static.at_tag.values())
+    thesis_like = scenario.p2p.policy == "thesis" and len(scenario.emulated) == 3
     src = "docs/uwb_realism.md"
     return [
         Statistic("tdoa_noise_m", "TDoA noise (robust sigma about the pair's median, static)",
@@ -141,7 +170,24 @@ def report(scenario: Scenario, seconds: float = 10.0, anchors_only: bool = False
         Statistic("collision_share", "receptions lost to collisions, per reception delivered",
                   collided / received if received else math.nan, "", "no figure (capture keeps the "
                   "stronger frame)", 0.0, 1.0, f"{src} §5"),
+        _thesis_rate("p2p_rate_hz", "P2P frames received per second at the tag",
+                     p2p_received / static.seconds, THESIS_P2P_HZ, thesis_like),
+        Statistic("p2p_loss_share", "P2P frames sent to the tag that it lost",
+                  1.0 - p2p_received / p2p_offered if p2p_offered else 0.0, "", "no figure", 0.0, 1.0,
+                  "thesis §3.6.2"),
+        _thesis_rate("uwb_rx_hz", "UWB frames received per second at the tag (its receive events)",
+                     uwb_received / static.seconds, THESIS_UWB_HZ, thesis_like),
     ]
+
+
+def _thesis_rate(key: str, label: str, value: float, thesis: float, comparable: bool) -> Statistic:
+    """A rate the thesis measured (Fig. 3.10), checked only for a scenario like the thesis's."""
+    if not comparable:
+        return Statistic(key, label, value, "1/s", f"about {thesis:g}/s, thesis P2P policy and 3 neighbours "
+                         "only (not compared)", 0.0, math.inf, "thesis §3.6.2, Fig. 3.10")
+    return Statistic(key, label, value, "1/s", f"about {thesis:g}/s with 3 neighbours",
+                     (1.0 - THESIS_TOLERANCE) * thesis, (1.0 + THESIS_TOLERANCE) * thesis,
+                     "thesis §3.6.2, Fig. 3.10")
 
 
 def format_report(scenario: Scenario, rows: list[Statistic], seconds: float, anchors_only: bool) -> str:

@@ -121,6 +121,49 @@ def test_capture_keeps_the_stronger_frame_only_where_it_is_much_stronger() -> No
     assert a.lost["middle"] == b.lost["middle"] == "collision"  # equal power: both lost
 
 
+def test_the_frame_a_receiver_locked_on_first_survives_a_later_one_that_is_not_stronger() -> None:
+    where = {"A0": (0.0, 0.0, 0.0), "A1": (4.0, 0.0, 0.0), "near_a0": (0.5, 0.0, 0.0),
+             "middle": (2.0, 0.0, 0.0), "near_a1": (3.5, 0.0, 0.0)}
+
+    def power(tx: str, rx: str) -> float:
+        return -20.0 * math.log10(math.dist(where[tx], where[rx]))
+
+    space = AirSpace(max_prop_s=1e-7, enabled=True, capture_db=6.0, locked_db=0.0)
+    a, b = _frame("A0", 0.0), _frame("A1", 100e-6)  # a's preamble first everywhere
+    receivers = ("near_a0", "middle", "near_a1")
+    space.add(a, receivers, lambda _tx, _rx: 0.0, power)
+    space.add(b, receivers, lambda _tx, _rx: 0.0, power)
+    assert "near_a0" not in a.lost and "middle" not in a.lost  # locked first, not weaker: kept
+    assert b.lost["near_a0"] == b.lost["middle"] == "collision"  # the later frame is lost there
+    assert "near_a1" not in b.lost and a.lost["near_a1"] == "collision"  # 17 dB stronger: captures
+
+
+def test_the_turnaround_after_a_p2p_frame_is_its_own() -> None:
+    sc = load_scenario("lps_static", "p1")
+    world = World(sc, channel=dataclasses.replace(NOISE_FREE, rx_turnaround_s=0.0, p2p_rx_turnaround_s=0.0012))
+    heard = world.advance(3.0)
+    assert world.stats.losses["busy"] > 0
+    after_p2p = [b.t_s - a.t_s for a, b in itertools.pairwise(heard) if a.frame[21] == 0xF1]
+    after_tdoa3 = [b.t_s - a.t_s for a, b in itertools.pairwise(heard) if a.frame[21] != 0xF1]
+    assert after_p2p and min(after_p2p) > 0.0012
+    assert min(after_tdoa3) < 0.0012
+
+
+def test_the_world_counts_each_receivers_frames_by_kind_and_cause() -> None:
+    world = World(load_scenario("lps_static", "p1"))
+    world.advance(1.0)  # the counts include the anchors' warm-up, which returns no reception
+    before = {kind: counts["received"] for kind, counts in world.stats.at[world.dut_name].items()}
+    heard = world.advance(3.0)
+    at = world.stats.at
+    dut = {kind: counts["received"] - before[kind] for kind, counts in at[world.dut_name].items()}
+    # Counted at the settle, returned by time: a frame or two of the horizon may fall on either side.
+    assert abs(dut["p2p"] - sum(r.frame[21] == 0xF1 for r in heard)) <= 2
+    assert abs(dut["tdoa3"] - sum(r.frame[21] != 0xF1 for r in heard)) <= 2
+    total = {cause: sum(kinds[k][cause] for kinds in at.values() for k in kinds) for cause in world.stats.losses}
+    assert total == world.stats.losses
+    assert all(at[name]["tdoa3"]["received"] > 0 for name in ("A0", "A7"))
+
+
 def test_a_receiver_that_delivered_a_frame_is_deaf_while_it_re_arms() -> None:
     sc = dataclasses.replace(load_scenario("lps_static", "p1"), present=(0,))
     deaf = World(sc, channel=dataclasses.replace(NOISE_FREE, rx_turnaround_s=0.0012))
