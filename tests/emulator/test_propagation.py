@@ -140,7 +140,8 @@ def test_the_frame_a_receiver_locked_on_first_survives_a_later_one_that_is_not_s
 
 def test_the_turnaround_after_a_p2p_frame_is_its_own() -> None:
     sc = load_scenario("lps_static", "p1")
-    world = World(sc, channel=dataclasses.replace(NOISE_FREE, rx_turnaround_s=0.0, p2p_rx_turnaround_s=0.0012))
+    params = dataclasses.replace(NOISE_FREE, rx_turnaround_s=0.0, p2p_rx_turnaround_s=0.0012)
+    world = World(sc, channel=params)
     heard = world.advance(3.0)
     assert world.stats.losses["busy"] > 0
     after_p2p = [b.t_s - a.t_s for a, b in itertools.pairwise(heard) if a.frame[21] == 0xF1]
@@ -159,8 +160,9 @@ def test_the_world_counts_each_receivers_frames_by_kind_and_cause() -> None:
     # Counted at the settle, returned by time: a frame or two of the horizon may fall on either side.
     assert abs(dut["p2p"] - sum(r.frame[21] == 0xF1 for r in heard)) <= 2
     assert abs(dut["tdoa3"] - sum(r.frame[21] != 0xF1 for r in heard)) <= 2
-    total = {cause: sum(kinds[k][cause] for kinds in at.values() for k in kinds) for cause in world.stats.losses}
-    assert total == world.stats.losses
+    losses = world.stats.losses
+    total = {cause: sum(kinds[k][cause] for kinds in at.values() for k in kinds) for cause in losses}
+    assert total == losses
     assert all(at[name]["tdoa3"]["received"] > 0 for name in ("A0", "A7"))
 
 
