@@ -12,8 +12,10 @@ switching one effect on or off, or adding a device, leaves the draws of every ot
 link unchanged. Per device (:class:`Channel`): an antenna pattern, an antenna-delay error and, for an
 anchor, the survey error of the position it broadcasts, each from its own Generator. Per receiver
 (:class:`AirSpace`): frames whose air time overlaps at a receiver are lost there unless one is
-``capture_ratio_db`` stronger (capture), and a device hears nothing from the moment it sets up a
-transmission until its frame has left the antenna (half duplex).
+``capture_ratio_db`` stronger (capture), or the one that reached the receiver first is at least
+``locked_capture_ratio_db`` stronger than the later one (the receiver locked on to it); a device
+hears nothing from the moment it sets up a transmission until its frame has left the antenna (half
+duplex).
 
 Every default cites its source (docs/uwb_realism.md; ``hil channel-report`` prints what the default
 channel gives beside the published figures).
@@ -520,7 +522,8 @@ class AirSpace:
 
     ``prop_s(tx, rx)`` gives the propagation delay between two devices; ``max_prop_s`` bounds it;
     ``power_db(tx, rx)`` the received power (path loss): of two frames overlapping at a receiver, one
-    at least ``capture_db`` stronger survives there (capture), otherwise both are lost.
+    at least ``capture_db`` stronger survives there (capture), and so does the one that arrived first
+    when it is at least ``locked_db`` stronger than the later one; otherwise both are lost.
     Frames are added in the order their senders set them up, each with the receivers that listen
     for it (a collision is marked only there; half-duplex losses at any sender); a frame stays
     until ``release`` says no frame set up later can reach it.

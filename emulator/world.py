@@ -14,7 +14,9 @@ A discrete-event simulation in true (virtual) seconds. Two kinds of event, taken
   the frame (anchors: ``AnchorRadio.receive``; agents: ``Swarm.hear``; observed receivers: a
   :class:`Reception`). A link's draws come in the order of its frames whichever event takes them.
   A frame whose preamble reaches an agent while it is still re-arming after the frame it delivered
-  before (``rx_turnaround_s``; anchors ``anchor_rx_turnaround_s``) is lost there as ``busy``.
+  before (``rx_turnaround_s`` after a TDoA3 or other frame, ``p2p_rx_turnaround_s`` after a P2P frame;
+  anchors ``anchor_rx_turnaround_s``) is lost there as ``busy``. ``stats.at`` counts every listener's
+  frames by kind, received and lost by cause.
 
 The calibrated channel (docs/uwb_realism.md §7): an RX stamp's error is the link's random part
 (``Link.error_ticks``: white noise of a sigma from the distance and the obstacles crossed, AR(1),
@@ -23,7 +25,8 @@ each other, both antenna-delay errors, the obstacles crossed), taken from the po
 frame's setup and, for the DUT, the attitude ``dut_attitude`` reports (level without it). The
 anchors broadcast their positions with the survey error (``AnchorRadio.reported``); everything else,
 the truth included, uses the true ones. Collisions spare the frame that is ``capture_ratio_db``
-stronger at a receiver.
+stronger at a receiver, and the one whose preamble reached it first when it is at least
+``locked_capture_ratio_db`` stronger than the later one.
 
 Anchors start ``WARMUP_S`` before t = 0 (they are always on), so that at t = 0 they already report
 remotes with distances; the drones start at t = 0.
