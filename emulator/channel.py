@@ -82,9 +82,8 @@ class ChannelParams:
     ``hil channel-report`` on the static offsets of docs/uwb_realism.md §2 ("a constant offset of up to
     about +-0.1 m"): over 5 seeds 90 % of the static per-pair offsets lie within 0.097 m (0.118 m
     with the 0.035 m sized before on the flight spread alone, whose largest pair per seed reached
-    0.12-0.20 m);
-    the flight spread of the level test circle is then 0.05-0.08 m against the published roughly
-    0.1 m (docs/uwb_realism.md §7)."""
+    0.12-0.20 m); the flight spread of the level test circle is then 0.05-0.08 m against the
+    published roughly 0.1 m (docs/uwb_realism.md §7)."""
     antenna_delay_error_m: float = 0.015
     """Standard deviation of each device's antenna-delay error (true delay minus the nominal K),
     metres: part of the constant static offset of docs/uwb_realism.md §2."""
