@@ -98,7 +98,8 @@ class _Base:
         """The DUT takes PLANT_STATE (HELLO_ACK caps bit 7): the window's body states go to it."""
 
     def hello(self, lockstep: bool) -> lf.HelloAck:
-        """HELLO (TX mirror and setpoint streams); its ack's ``now_us`` is bench time 0."""
+        """HELLO (TX mirror and setpoint streams); its ack's ``now_us`` is bench time 0 (in real time
+        until :meth:`begin`)."""
         ack = self._wait(lambda: self.link.hello(caps=CAPS | WANTS, lockstep=lockstep, timeout=ACK_POLL_S),
                          0.0)
         if lockstep and not ack.lockstep:
@@ -112,6 +113,10 @@ class _Base:
         self.plant_state = bool(ack.caps & lf.Cap.PLANT_STATE)
         self._cursor = self.link.mark()
         return ack
+
+    def begin(self) -> None:
+        """The configuration is done. In lockstep the DUT's time has not moved since the HELLO: time 0
+        stays its ack's."""
 
     @property
     def cursor(self) -> int:
@@ -231,19 +236,31 @@ class LockstepScheduler(_Base):
 class RealtimeScheduler(_Base):
     """Wall-clock time: each frame at its time from the run start; the DUT runs on its own clock."""
 
-    def __init__(self, link: FrameLink, alive: Alive, jitter_limit_us: float = JITTER_LIMIT_US) -> None:
+    def __init__(self, link: FrameLink, alive: Alive, jitter_limit_us: float = JITTER_LIMIT_US,
+                 clock: Callable[[], float] = time.monotonic) -> None:
         super().__init__(link, alive)
         self.jitter_limit_us = jitter_limit_us
+        self._clock = clock
+        """The host's monotonic clock, s."""
         self._mono0 = 0.0
 
     def start(self) -> lf.HelloAck:
         ack = self.hello(lockstep=False)
-        self._mono0 = time.monotonic()
+        self._mono0 = self._clock()
         return ack
 
+    def begin(self) -> None:
+        """Bench time 0 is now, after the configuration (table, params, log blocks: 0.03-0.12 s over
+        cflib), not at the HELLO: counted from the HELLO, the first window's frames all went out that
+        late, and the run was INCONCLUSIVE on send jitter before it started. The DUT's clock ran on
+        meanwhile: its time 0 moves by the same host time (its drift over 0.1 s is below 10 us)."""
+        now = self._clock()
+        self.t0_us += round((now - self._mono0) * 1e6)
+        self._mono0 = now
+
     def host_s(self) -> float:
-        """Bench time now (host monotonic clock since the HELLO)."""
-        return time.monotonic() - self._mono0
+        """Bench time now (host monotonic clock since :meth:`begin`, or the HELLO before it)."""
+        return self._clock() - self._mono0
 
     def _until(self, t_s: float) -> float:
         """Wait for bench time ``t_s`` (the scheduler's job: send at wall-clock time); its lateness in us."""

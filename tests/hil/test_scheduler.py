@@ -137,3 +137,22 @@ def test_realtime_body_states_carry_no_window_offset(sitl_dut: Dut, monkeypatch:
                      (0.0, 0.0, 0.0))
     scheduler.window(20.0, [], bodies=[body])
     assert [m.dt_us for m in sent if isinstance(m, lf.PlantState)] == [0]
+
+
+def test_realtime_time_zero_is_when_the_configuration_is_done(sitl_dut: Dut) -> None:
+    """Counted from the HELLO, the table, params and log blocks (0.03-0.12 s over cflib) made the first
+    window's frames all that late: the run was INCONCLUSIVE on send jitter before it started."""
+    host = [0.0]
+    scheduler = RealtimeScheduler(sitl_dut.link, sitl_dut.alive, clock=lambda: host[0])
+    host[0] = 100.0
+    ack = scheduler.start()
+    assert scheduler.dut_us(0.0) == ack.now_us
+    host[0] = 100.12  # configuring took 0.12 s of host time, and of the DUT's
+    scheduler.begin()
+    assert scheduler.host_s() == 0.0
+    assert scheduler.dut_us(0.0) == ack.now_us + 120_000
+    host[0] = 100.1215
+    # the first window's first message (an IDEAL_POS at t = 0) goes out 1.5 ms late, not 121.5 ms
+    window = scheduler.window(0.0, [], ideal=((0.0, 0.0, 0.5), (0.0, 0.0, 0.0)))
+    assert not window.problems, window.problems
+    assert scheduler.health.send_jitter_us_max == pytest.approx(1500.0)
