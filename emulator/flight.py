@@ -34,12 +34,19 @@ PlantKind = Literal["flying", "ideal"]
 PLANT_KINDS: Final = ("flying", "ideal")
 Feedback = Literal["estimate", "position", "true"]
 FEEDBACKS: Final = ("estimate", "position", "true")
-"""What the controllers fly on (``[swarm] feedback``): "estimate", as on a real Crazyflie (the DUT's
-body on the DUT's own Kalman estimate of position and velocity, hil.flight; the emulated agents on
-truth plus emulator.neighbours.LPS_ESTIMATE_ERROR unless ``[neighbours]`` sets their error);
-"position", the same with the DUT's true velocity (its estimated position only, as the emulated
-agents fly); or "true", the true state (the agents' estimate errors 0 unless ``[neighbours]`` sets
-them: fast unit tests)."""
+"""What the controllers fly on (``[swarm] feedback``): "position", the default (the DUT's body on the
+position of its own Kalman estimate and its true velocity, hil.flight; the emulated agents on truth
+plus emulator.neighbours.LPS_ESTIMATE_ERROR in position unless ``[neighbours]`` sets their error);
+"estimate", as a real Crazyflie's controller does (the DUT's estimated velocity as well); or "true",
+the true state (the agents' estimate errors 0 unless ``[neighbours]`` sets them: fast unit tests).
+
+Why "position" is the default, measured (``hil run`` on the calibrated channel, afc_converge seed 4242
+and ral_drift with RAL seed 20250537): with "estimate" the follower of afc_converge settles after
+28.5 s with 0.121 m RMSE, 1.8 times the cage's 0.068 m and more than twice its ≈12 s (thesis Table
+3.6); with "position" 5.3 s and 0.068 m. Sending the body state at 1 kHz instead of 100 Hz changes
+neither (28.5 s, 0.121 m), so the IMU's sampling is not the cause: cf-sitl's velocity estimate errs by
+0.070 m/s (emulator.neighbours.LPS_ESTIMATE_ERROR), more than the cage's flights allow. ral_drift with
+RAL gives 0.148 m with "estimate" and 0.070 m with "position" (thesis 0.1769 m)."""
 TICK_S: Final = 0.001
 """The controller tick (Bitcraze's RATE_MAIN_LOOP, 1 kHz)."""
 HOVER, VELOCITY, VELOCITY_ZHOLD = 0, 1, 2

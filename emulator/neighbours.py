@@ -85,7 +85,7 @@ class SwarmParams:
 
 
 LPS_ESTIMATE_ERROR: Final = {"estimate_bias_m": 0.046, "estimate_noise_m": 0.028, "estimate_tau_s": 0.95}
-"""The emulated agents' estimate error in a scenario by default (``[swarm] feedback = "estimate"``,
+"""The emulated agents' estimate error in a scenario by default (unless ``[swarm] feedback = "true"``,
 emulator.scenario), measured on the DUT's own estimate: Bitcraze's Kalman filter in cf-sitl with the
 calibrated channel, ``stateEstimate`` minus the truth (the ``state`` log block at its DUT times, the
 DUT's ``/truth`` interpolated there, after 5 s) in the five flying 8-anchor recordings of ``make

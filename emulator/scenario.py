@@ -22,11 +22,12 @@ SwarmParams) - the emulated agents' dynamics (with the ideal plant: their veloci
 
 ``[swarm]``: ``plant`` ("flying", the default: every drone a Crazyflie rigid body flown by Bitcraze's
 controller, :mod:`emulator.flight`; "ideal": the first-order velocity tracker), ``feedback``
-("estimate", the default: the controllers fly on estimates, the DUT's body on the DUT's own and the
-emulated agents on the measured :data:`emulator.neighbours.LPS_ESTIMATE_ERROR`, which then fills the
-``[neighbours]`` estimate fields a file leaves out; "position": the DUT's body on its estimated
-position and true velocity; "true": on the true state,
-:data:`emulator.flight.FEEDBACKS`) and the :class:`emulator.flight.Disturbance` fields (all optional).
+("position", the default: the controllers fly on estimated positions and true velocities, the DUT's
+body on the DUT's own estimate and the emulated agents on the measured
+:data:`emulator.neighbours.LPS_ESTIMATE_ERROR`, which then fills the ``[neighbours]`` estimate fields
+a file leaves out; "estimate": the DUT's body on its estimated velocity too; "true": on the true
+state; :data:`emulator.flight.FEEDBACKS` says why "position" is the default) and the
+:class:`emulator.flight.Disturbance` fields (all optional).
 
 ``[p2p]``: how emulated agents broadcast: ``policy`` "rate" (every ``1 / rate_hz`` s, each period
 drawn uniformly within +-``jitter_s``) or "thesis" (like the fork: try on every radio event,
@@ -145,7 +146,7 @@ class Scenario:
     emulator.flight) or "ideal" (the first-order velocity tracker, for fast unit tests)."""
     disturbance: Disturbance = dataclasses.field(default_factory=Disturbance)
     """The flying plant's seeded disturbances."""
-    feedback: Feedback = "estimate"
+    feedback: Feedback = "position"
     """What the controllers fly on (emulator.flight.FEEDBACKS)."""
 
     def agent_name(self, index: int) -> str:
@@ -369,7 +370,7 @@ def _swarm(table: dict[str, Any], path: str, feedback: Feedback) -> SwarmParams:
 def _plant(table: dict[str, Any], path: str) -> tuple[PlantKind, Feedback, Disturbance]:
     rest = dict(table)
     plant = cast(PlantKind, _choice(rest.pop("plant", "flying"), path, "swarm.plant", PLANT_KINDS))
-    feedback = cast(Feedback, _choice(rest.pop("feedback", "estimate"), path, "swarm.feedback", FEEDBACKS))
+    feedback = cast(Feedback, _choice(rest.pop("feedback", "position"), path, "swarm.feedback", FEEDBACKS))
     return plant, feedback, _numbers_dataclass(Disturbance, rest, path, "swarm")
 
 

@@ -2,10 +2,12 @@
 """The DUT's flying body: a Crazyflie 2.1 rigid body flown by Bitcraze's controller
 (:mod:`emulator.flight`), a :class:`hil.plant.Body` like the ideal :class:`hil.plant.Plant`.
 
-Bitcraze's controller flies on the DUT's own estimate (``feedback = "estimate"``, the scenarios'
-default), as on a real Crazyflie, where ``controllerPid`` acts on the Kalman estimate, so the truth
-is off by what LPS gets wrong. Each ``stateEstimate`` sample the DUT logs (x, y, z in the ``state``
-block; vx, vy, vz in the ``velocity`` block, in lockstep only: a real-time link has no room for it,
+Bitcraze's controller flies on the DUT's own estimate, as on a real Crazyflie, where
+``controllerPid`` acts on the Kalman estimate, so the truth is off by what LPS gets wrong: its
+position (``feedback = "position"``, the scenarios' default) or its position and velocity
+(``feedback = "estimate"``; emulator.flight.FEEDBACKS says why the default leaves the velocity true).
+Each ``stateEstimate`` sample the DUT logs (x, y, z in the ``state`` block; vx, vy, vz in the
+``velocity`` block, in lockstep only: a real-time link has no room for it,
 hil.runner.bench_log_blocks) gives the estimate's error, the sample minus the body's true state at
 the sample's own DUT time, and the controller flies on the true state plus that error from the first
 tick at or after the bench time the sample was delivered, held until the next sample. Holding the
@@ -75,7 +77,7 @@ class FlyingPlant:
     """True state of the DUT's flying body (world frame)."""
 
     def __init__(self, start: Sequence[float], altitude: float, d: int, engage_s: float, seed: int,
-                 disturbance: Disturbance, feedback: Feedback = "estimate",
+                 disturbance: Disturbance, feedback: Feedback = "position",
                  neighbours: Callable[[], Sequence[Vec3]] | None = None) -> None:
         if len(start) != 3 or not all(math.isfinite(v) for v in start):
             raise ValueError(f"start: must be 3 finite numbers, got {start}")

@@ -144,7 +144,7 @@ def test_propeller_wash_pushes_the_drone_below_down() -> None:
 def test_scenarios_fly_by_default_and_name_the_ideal_tracker() -> None:
     assert load_scenario("ral_drift").plant == "flying"
     ideal = _plant({"plant": "ideal", "wobble_force_n": 0.0}, "x.toml")
-    assert ideal == ("ideal", "estimate", Disturbance(wobble_force_n=0.0))
+    assert ideal == ("ideal", "position", Disturbance(wobble_force_n=0.0))
     assert _plant({"feedback": "true"}, "x.toml")[1] == "true"
     with pytest.raises(FixtureError, match=r"swarm\.feedback"):
         _plant({"feedback": "truth"}, "x.toml")

@@ -129,9 +129,11 @@ def test_estimates_before_engage_act_at_once_and_stay_in_tick_order() -> None:
     assert plant.applied == 1 and plant.position(3.0)[0] > 0.1
 
 
-def test_the_scenarios_fly_on_the_estimate_by_default_with_measured_neighbour_errors() -> None:
+def test_the_scenarios_fly_on_the_estimated_position_by_default_with_measured_neighbour_errors() -> None:
+    """emulator.flight.FEEDBACKS: with the estimated velocity too, afc_converge came out 1.8 times the
+    cage's RMSE; the default is the estimated position."""
     sc = load_scenario("afc_converge")
-    assert sc.feedback == "estimate"
+    assert sc.feedback == "position"
     swarm = sc.swarm
     assert (swarm.estimate_bias_m, swarm.estimate_noise_m, swarm.estimate_tau_s) == (0.046, 0.028, 0.95)
 
