@@ -99,7 +99,7 @@ class _Base:
 
     def hello(self, lockstep: bool) -> lf.HelloAck:
         """HELLO (TX mirror and setpoint streams); its ack's ``now_us`` is bench time 0 (in real time
-        until :meth:`begin`)."""
+        until the first window)."""
         ack = self._wait(lambda: self.link.hello(caps=CAPS | WANTS, lockstep=lockstep, timeout=ACK_POLL_S),
                          0.0)
         if lockstep and not ack.lockstep:
@@ -113,10 +113,6 @@ class _Base:
         self.plant_state = bool(ack.caps & lf.Cap.PLANT_STATE)
         self._cursor = self.link.mark()
         return ack
-
-    def begin(self) -> None:
-        """The configuration is done. In lockstep the DUT's time has not moved since the HELLO: time 0
-        stays its ack's."""
 
     @property
     def cursor(self) -> int:
@@ -243,23 +239,26 @@ class RealtimeScheduler(_Base):
         self._clock = clock
         """The host's monotonic clock, s."""
         self._mono0 = 0.0
+        self._begun = False
 
     def start(self) -> lf.HelloAck:
         ack = self.hello(lockstep=False)
         self._mono0 = self._clock()
         return ack
 
-    def begin(self) -> None:
-        """Bench time 0 is now, after the configuration (table, params, log blocks: 0.03-0.12 s over
-        cflib), not at the HELLO: counted from the HELLO, the first window's frames all went out that
-        late, and the run was INCONCLUSIVE on send jitter before it started. The DUT's clock ran on
-        meanwhile: its time 0 moves by the same host time (its drift over 0.1 s is below 10 us)."""
+    def _begin(self) -> None:
+        """Bench time 0 is now, when the first window is sent, not at the HELLO: after it came the
+        configuration (table, params, log blocks: 0.03-0.12 s over cflib) and the first window's
+        world, and counted from the HELLO the first window's frames all went out that late (the run
+        INCONCLUSIVE on send jitter before it started). The DUT's clock ran on meanwhile: its time 0
+        moves by the same host time (its drift over 0.1 s is below 10 us)."""
         now = self._clock()
         self.t0_us += round((now - self._mono0) * 1e6)
         self._mono0 = now
+        self._begun = True
 
     def host_s(self) -> float:
-        """Bench time now (host monotonic clock since :meth:`begin`, or the HELLO before it)."""
+        """Bench time now (host monotonic clock since the first window, or the HELLO before it)."""
         return self._clock() - self._mono0
 
     def _until(self, t_s: float) -> float:
@@ -271,6 +270,8 @@ class RealtimeScheduler(_Base):
 
     def window(self, t_end_s: float, frames: Sequence[Reception], ideal: IdealState | None = None,
                bodies: Sequence[BodyState] = ()) -> Window:
+        if not self._begun:
+            self._begin()
         worst = 0.0
         if ideal is not None:
             worst = self._until(self._now_s)

@@ -90,10 +90,6 @@ class Session(Protocol):
 
     def table(self, blob: bytes) -> lf.TableResult: ...
 
-    def begin(self) -> None:
-        """The configuration is done: bench time 0 is now."""
-        ...
-
 
 @dataclass
 class Configuration:

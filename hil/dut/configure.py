@@ -75,8 +75,7 @@ def configure(dut: Configurable, session: Session, scenario: Scenario, table: by
               on_log: LogCallback) -> Configuration:
     """HELLO (the DUT's radio id must be the scenario's DUT agent's), the formation ``table``, the
     scenario's params, then ``blocks`` (each started with the variables the DUT has; a note per
-    block lacking some); then the run's time 0 (``session.begin``). A refusal raises DutLinkLostError
-    at t = 0."""
+    block lacking some). A refusal raises DutLinkLostError at t = 0."""
     hello = session.start()
     if hello.radio_id != scenario.dut.radio_id:
         raise DutLinkLostError(0.0, f"the DUT's radio id is {agent_name(hello.radio_id)}, the scenario's DUT "
@@ -94,7 +93,6 @@ def configure(dut: Configurable, session: Session, scenario: Scenario, table: by
             done.notes.append(f"the DUT has no log variable {', '.join(lacking)}: "
                               "budgets needing it are INCONCLUSIVE")
         dut.start_log(block, period_ms, have, on_log)
-    session.begin()
     return done
 
 

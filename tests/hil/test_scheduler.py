@@ -139,20 +139,18 @@ def test_realtime_body_states_carry_no_window_offset(sitl_dut: Dut, monkeypatch:
     assert [m.dt_us for m in sent if isinstance(m, lf.PlantState)] == [0]
 
 
-def test_realtime_time_zero_is_when_the_configuration_is_done(sitl_dut: Dut) -> None:
-    """Counted from the HELLO, the table, params and log blocks (0.03-0.12 s over cflib) made the first
-    window's frames all that late: the run was INCONCLUSIVE on send jitter before it started."""
+def test_realtime_time_zero_is_when_the_first_window_is_sent(sitl_dut: Dut) -> None:
+    """Counted from the HELLO, the table, params and log blocks (0.03-0.12 s over cflib) and the first
+    window's world made its frames all that late: the run was INCONCLUSIVE on send jitter before it
+    started (23-122 ms on cfhost)."""
     host = [0.0]
     scheduler = RealtimeScheduler(sitl_dut.link, sitl_dut.alive, clock=lambda: host[0])
     host[0] = 100.0
     ack = scheduler.start()
     assert scheduler.dut_us(0.0) == ack.now_us
-    host[0] = 100.12  # configuring took 0.12 s of host time, and of the DUT's
-    scheduler.begin()
+    host[0] = 100.12  # configuring and the first window's world took 0.12 s of host time, and of the DUT's
+    window = scheduler.window(0.0, [], ideal=((0.0, 0.0, 0.5), (0.0, 0.0, 0.0)))
+    assert not window.problems, window.problems  # its first message (IDEAL_POS at t = 0) is on time
+    assert scheduler.health.send_jitter_us_max == 0.0
     assert scheduler.host_s() == 0.0
     assert scheduler.dut_us(0.0) == ack.now_us + 120_000
-    host[0] = 100.1215
-    # the first window's first message (an IDEAL_POS at t = 0) goes out 1.5 ms late, not 121.5 ms
-    window = scheduler.window(0.0, [], ideal=((0.0, 0.0, 0.5), (0.0, 0.0, 0.0)))
-    assert not window.problems, window.problems
-    assert scheduler.health.send_jitter_us_max == pytest.approx(1500.0)
