@@ -41,6 +41,10 @@ ACK_POLL_S = 0.25
 """How often the wait for an ACK checks that the DUT is still alive."""
 ACK_LATE_S = 1.0
 """An ACK slower than this (host time) is counted late in the bench health."""
+LEAD_S = 0.005
+"""In real time a window returns this long before its end, so the runner computes the next window's
+world while this one's last frames are still due: the next window's first frame is then on time (the
+world of a 10 ms window takes 1-2 ms of host time, and more at times on a loaded machine)."""
 JITTER_LIMIT_US = 2000.0
 """Real-time send jitter above which the bench fell behind (a 500 us TX delay is the P2P scale)."""
 CAPS = int(lf.Cap.TX_MIRROR | lf.Cap.SETPOINT)
@@ -286,7 +290,7 @@ class RealtimeScheduler(_Base):
         for body in pending:
             worst = max(worst, self._until(body.t_s))
             self.link.send(self._plant(body, 0))
-        self._until(t_end_s)
+        self._until(t_end_s - LEAD_S)
         events, _ = self._collect(until_ack=False)
         window = Window(t_end_s, events, None)
         self.health.send_jitter_us_max = max(self.health.send_jitter_us_max, worst)
