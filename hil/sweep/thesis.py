@@ -144,7 +144,8 @@ def _thesis_text(row: Row, unit: str) -> str:
 
 def format_table(rows: tuple[Row, ...], directory: Path) -> str:
     """The markdown table of ``rows`` from the summaries in ``directory``."""
-    lines = ["| run | figure | bench median | bench p95 (seed) | thesis | median / thesis | seeds |",
+    lines = ["| run | figure | bench median | bench p95 toward the limit (seed) | thesis | median / thesis "
+             "| seeds |",
              "|---|---|---|---|---|---|---|"]
     for row in rows:
         entry, seeds = _read(directory, row)
