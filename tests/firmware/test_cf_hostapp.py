@@ -5,7 +5,8 @@ short live run of lps_static's hw variant on the ASan+UBSan build, in real time 
 cflib connects and finds the bench's log and param names, the injected frames reach Bitcraze's
 Kalman filter through the fake DW1000 (the estimate converges on the plant), the neighbours' P2P
 frames reach the core, and every P2P frame the core transmits comes back upstream byte-exact as
-a P2P frame of the DUT; and a burst the link cannot carry comes back as ERROR frames. Run by
+a P2P frame of the DUT; the app channel's overflow, with the link task stalled, comes back as
+ERROR QUEUE_FULL; and a burst the link cannot carry comes back as ERROR frames. Run by
 ``make crazyflie-hostapp-test`` (``make test``)."""
 
 from __future__ import annotations
@@ -23,7 +24,9 @@ from emulator.codecs.p2p import decode_frame, encode_frame
 from emulator.scenario import load_scenario
 from hil.budgets import metrics as m
 from hil.budgets.evaluate import Run
+from hil.dut.base import DutSetup
 from hil.dut.cfhost import BINARIES
+from hil.dut.registry import live_kind
 from hil.dut.sitl import REPO, build, launch
 from hil.link import frames as lf
 from hil.recording import Recording
@@ -42,6 +45,10 @@ BURST = 5000
 LOSS_CODES = {lf.ErrorCode.SEQ_GAP, lf.ErrorCode.SEQ_STALE, lf.ErrorCode.ORPHAN_CONT,
               lf.ErrorCode.INTERRUPTED, lf.ErrorCode.QUEUE_FULL}
 """The ERROR codes that report packets lost on the way (firmware/LINK_FRAMES.md §5)."""
+STALL_MS = 300
+"""hil.stallMs of the overflow test: the link task sleeps this long once."""
+STALLED_FRAMES = 60
+"""UWB frames sent 2 ms apart from the stall on: 120 ms of them, far more than the 10 slots."""
 COUNTERS = {"app": (500, ("hil.injected", "hil.queueFull", "hil.upDropped", "fc.p2pRx", "fc.p2pTx",
                           "hil.plantStates"))}
 
@@ -87,11 +94,28 @@ def test_a_short_live_run_on_the_sanitizer_build(tmp_path: Path) -> None:
         assert encode_frame(decoded) == frame.data
 
 
+def test_the_app_channel_s_overflow_comes_back_as_queue_full(tmp_path: Path) -> None:
+    """The app channel's 10 slots overflow while the link task is stalled (the param hil.stallMs, a
+    fault the bench can inject on a Crazyflie too): the link task counts it (hil.overflows) and sends
+    ERROR QUEUE_FULL upstream, which makes a run INCONCLUSIVE. Without the stall the app task
+    (priority 3) drains the app channel faster than the CRTP tasks feed it."""
+    kind = live_kind("cfhost")
+    with kind.open("cfhost", DutSetup(0x26, 1, tmp_path)) as dut:
+        dut.link.hello(caps=int(lf.Cap.TX_MIRROR | lf.Cap.SETPOINT))
+        at = dut.link.mark()
+        dut.set_param("hil.stallMs", STALL_MS)
+        frame = bytes(range(30))
+        for i in range(STALLED_FRAMES):  # one frame every 2 ms, well within the link's rate
+            dut.link.send_packets(dut.link.uwb_rx_packets(frame, 1000 * i, 0))
+            time.sleep(0.002)
+        error = dut.link.wait_for(lf.ErrorReport, at, timeout=5.0,
+                                  match=lambda e: e.code == lf.ErrorCode.QUEUE_FULL)
+    assert error.code == lf.ErrorCode.QUEUE_FULL
+
+
 def test_a_burst_the_link_cannot_carry_is_reported() -> None:
     """The frames lost on the way (the UDP socket's buffer, crtp.c's port queue) are reported by the
-    app's link task as sequence ERROR frames upstream, as a Crazyflie reports them. The app's own
-    QUEUE_FULL (its injection FIFO, the app channel's 10 slots) is not reached on the host: the app
-    task (priority 3) drains the app channel faster than the CRTP tasks feed it."""
+    app's link task as sequence ERROR frames upstream, as a Crazyflie reports them."""
     binary = build(BINARIES["cfhost"], "cf-hostapp")
     with tempfile.TemporaryFile("w+") as stderr:
         process, uri = launch(binary, 0x26, 1, stderr, lockstep=False, program="cf-hostapp")

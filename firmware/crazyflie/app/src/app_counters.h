@@ -21,6 +21,7 @@ typedef struct {
   uint32_t sp_other;       /* commander setpoints neither velocity nor position (not captured) */
   uint32_t motor_calls;    /* motor writes swallowed by motors_off.c */
   uint32_t ignored;        /* link messages this way does not support (fork: TABLE, IDEAL_POS) */
+  uint32_t stalls;         /* one-off stalls of the link task asked for with the param hil.stallMs */
   uint32_t sensors_stack_free; /* uxTaskGetStackHighWaterMark of Bitcraze's sensors task (words), taken
                                   by imu_wrap.c every 1024 synthesised samples; 0 before the first */
 } app_counters_t;

@@ -36,6 +36,7 @@
 #include "app_channel.h"
 #include "configblock.h"
 #include "log.h"
+#include "param.h"
 #include "usec_time.h"
 
 #include "link_crc32.h"
@@ -286,6 +287,22 @@ static void poll_upstream(void)
   }
 }
 
+/* hil.stallMs: the link task sleeps this long once, then reads it as 0 again. A fault to inject on
+ * purpose: frames the bench sends meanwhile overflow the app channel's 10 slots, and the overflow
+ * must come back upstream as ERROR QUEUE_FULL (tests/firmware/test_cf_hostapp.py, and on a
+ * Crazyflie the same param). */
+static uint16_t stall_ms;
+
+static void stall_if_asked(void)
+{
+  const uint16_t ms = stall_ms;
+  if (ms != 0u) {
+    stall_ms = 0u;
+    app_n.stalls++;
+    vTaskDelay(M2T(ms));
+  }
+}
+
 void appMain(void)
 {
   st.radio_id = (uint8_t)(configblockGetRadioAddress() & 0xFFu);
@@ -314,6 +331,7 @@ void appMain(void)
       dw1000_bus_set_time(ticks_at(usecTimestamp()));
     }
     poll_upstream();
+    stall_if_asked();
     if (loop % STACK_CHECK_EVERY == 0u) {
       stack_free_words = (uint32_t)uxTaskGetStackHighWaterMark(NULL);
     }
@@ -340,4 +358,9 @@ LOG_ADD(LOG_UINT32, plantRefused, &app_imu.refused)
 LOG_ADD(LOG_UINT32, imuSynth, &app_imu.synth_samples)
 LOG_ADD(LOG_UINT32, imuReal, &app_imu.real_samples)
 LOG_ADD(LOG_UINT32, sensStackFree, &app_n.sensors_stack_free)
+LOG_ADD(LOG_UINT32, stalls, &app_n.stalls)
 LOG_GROUP_STOP(hil)
+
+PARAM_GROUP_START(hil)
+PARAM_ADD(PARAM_UINT16, stallMs, &stall_ms)
+PARAM_GROUP_STOP(hil)
