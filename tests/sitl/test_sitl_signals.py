@@ -28,6 +28,7 @@ from hil.budgets.evaluate import SIGNALS
 from hil.link import frames as lf
 from hil.link.cflib_transport import AppLink
 from hil.link.formation_table import encode_table
+from hil.runner import APP_BLOCK
 
 from .conftest import LogCollector, connected, running_sitl, set_param
 
@@ -44,6 +45,8 @@ TYPES = {
     **{name: "float" for name in ("fc.controlRate", "fc.P2PRate", "fc.rxRate", "stateEstimate.x",
                                   "stateEstimate.y", "stateEstimate.z")},
 }
+APP_ONLY = {name for _, names in APP_BLOCK.values() for name in names}
+"""Signals only the Crazyflie app logs (hil.stackFree, for fixtures/budgets/hardware.toml)."""
 COUNTS = ["fc.lawRuns", "fc.p2pRx", "fc.latCount", "fc.latP99"]
 RATES = ["fc.controlRate", "fc.P2PRate", "fc.rxRate"]
 
@@ -92,7 +95,7 @@ def anchor_frame(anchor_id: int, seq: int) -> bytes:
 
 
 def test_every_budget_signal_is_in_the_log_toc(dut: Dut) -> None:
-    assert set(SIGNALS.values()) == set(TYPES)
+    assert set(SIGNALS.values()) - APP_ONLY == set(TYPES)
     toc = dut.cf.log.toc
     for name, ctype in TYPES.items():
         group, _, short = name.partition(".")
