@@ -125,6 +125,14 @@ class Run:
                 return t[keep], [c[keep] for c in columns]
         raise MissingDataError(f"no log block carries {', '.join(wanted)}")
 
+    def estimate_rmse(self, lo: float, hi: float, axes: str) -> m.Measurement:
+        """RMSE of the DUT's position estimate (stateEstimate) against its true position over the
+        samples with bench time in [lo, hi], on ``axes``."""
+        t_est, est = self.signals("x", "y", "z")
+        keep = m.in_window(t_est, lo, hi)
+        t_truth, truth = self.truth()
+        return m.tracking_rmse(t_est[keep], np.column_stack(est)[keep], t_truth, truth, axes)
+
     def dut_stamps_us(self, lo: float, hi: float) -> FloatArray:
         """DUT times (µs) of the log samples with bench time in [lo, hi], over every log block."""
         stamps = []
@@ -189,10 +197,7 @@ def _setpoint_gap(run: Run, budget: Budget, window: tuple[float, float]) -> m.Me
 
 
 def _position_rmse(run: Run, budget: Budget, window: tuple[float, float]) -> m.Measurement:
-    t_est, est = run.signals("x", "y", "z")
-    keep = _inside(t_est, window)
-    t_truth, truth = run.truth()
-    return m.tracking_rmse(t_est[keep], np.column_stack(est)[keep], t_truth, truth, budget.param("axes"))
+    return run.estimate_rmse(*window, budget.param("axes"))
 
 
 def _formation_rmse(run: Run, budget: Budget, window: tuple[float, float]) -> m.Measurement:

@@ -12,17 +12,15 @@ ERROR QUEUE_FULL; and a burst the link cannot carry comes back as ERROR frames. 
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import socket
 import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
-
 from emulator.codecs.p2p import decode_frame, encode_frame
 from emulator.scenario import load_scenario
-from hil.budgets import metrics as m
 from hil.budgets.evaluate import Run
 from hil.dut.base import DutSetup
 from hil.dut.cfhost import BINARIES
@@ -74,11 +72,7 @@ def test_a_short_live_run_on_the_sanitizer_build(tmp_path: Path) -> None:
     assert n["hil.plantStates"][-1] > 0
     assert n["fc.p2pRx"][-1] > 0
 
-    run = Run(recording)
-    t_est, est = run.signals("x", "y", "z")
-    t_truth, truth = run.truth()
-    settled = t_est >= SETTLED_S
-    error = m.tracking_rmse(t_est[settled], np.column_stack(est)[settled], t_truth, truth, "xy")
+    error = Run(recording).estimate_rmse(SETTLED_S, math.inf, "xy")
     assert error.samples > 100
     assert error.value <= LIMIT_M
 

@@ -8,13 +8,12 @@ law on from configure time."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from emulator.scenario import load_scenario
-from hil.budgets import metrics as m
 from hil.budgets.evaluate import Run
 from hil.dut.configure import ENGAGE_PARAM, law_on_s, scenario_params
 from hil.recording import Recording
@@ -57,10 +56,6 @@ def test_no_setpoint_before_engage_and_the_estimate_follows(tmp_path: Path) -> N
     engaged = [e for e in recording.events() if e.message == f"{ENGAGE_PARAM} = 1 (engage)"]
     assert [e.t_s for e in engaged] == [pytest.approx(engage_s)]
 
-    run = Run(recording)
-    t_est, est = run.signals("x", "y", "z")
-    t_truth, truth = run.truth()
-    after = t_est >= engage_s
-    error = m.tracking_rmse(t_est[after], np.column_stack(est)[after], t_truth, truth, "xy")
+    error = Run(recording).estimate_rmse(engage_s, math.inf, "xy")
     assert error.samples > 100
     assert error.value <= LIMIT_M
