@@ -12,11 +12,10 @@ that fell behind INCONCLUSIVE.
 
 from __future__ import annotations
 
-import tempfile
 from pathlib import Path
 
 from hil.dut.base import DutSetup, LiveKind
-from hil.dut.sitl import SitlDut, build, build_id, launch
+from hil.dut.sitl import SitlDut, build
 
 BINARIES = {"cfhost": Path("build/fw/crazyflie/host/plain/cf-hostapp"),
             "cfhost-san": Path("build/fw/crazyflie/host/san/cf-hostapp")}
@@ -33,12 +32,8 @@ class CfhostDut(SitlDut):
         """The factory of the ``cfhost`` kinds."""
         return cls(kind, setup.radio_id, setup.seed, setup.cache_dir)
 
-    def start(self) -> None:
-        binary = build(BINARIES[self.kind.spec], self.PROGRAM)
-        self._firmware = build_id(binary, self.PROGRAM)
-        self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 (lives as long as the process)
-        self.process, self.uri = launch(binary, self.radio_id, self.seed, self._stderr, lockstep=False,
-                                        who=f"{self.PROGRAM}:", program=self.PROGRAM)
+    def launchable(self) -> tuple[Path, str]:
+        return build(BINARIES[self.kind.spec], self.PROGRAM), f"{self.PROGRAM}:"
 
 
 __all__ = ["BINARIES", "CfhostDut"]

@@ -139,13 +139,20 @@ class SitlDut(CflibDut):
         """The factory of the ``sitl`` kind."""
         return cls(kind, setup.radio_id, setup.seed, setup.cache_dir, setup.sitl_binary)
 
+    def launchable(self) -> tuple[Path, str]:
+        """The binary to start (built if it is the bench's) and how a message about it begins."""
+        if self.binary is None:
+            return build_sitl(), "cf-sitl:"
+        return (check_binary(self.binary, self.kind.name),
+                f"--sitl-binary {self.binary} does not answer like cf-sitl:")
+
     def start(self) -> None:
-        binary = build_sitl() if self.binary is None else check_binary(self.binary, self.kind.name)
-        self._firmware = build_id(binary)
+        binary, who = self.launchable()
+        self._firmware = build_id(binary, self.PROGRAM)
         self._stderr = tempfile.TemporaryFile("w+")  # noqa: SIM115 (lives as long as the process)
-        who = f"--sitl-binary {self.binary} does not answer like cf-sitl:" if self.binary else "cf-sitl:"
-        self.process, self.uri = launch(binary, self.radio_id, self.seed, self._stderr, lockstep=True,
-                                        who=who)
+        self.process, self.uri = launch(binary, self.radio_id, self.seed, self._stderr,
+                                        lockstep="lockstep" in self.kind.features, who=who,
+                                        program=self.PROGRAM)
 
     def alive(self) -> str | None:
         if self.process is not None and (code := self.process.poll()) is not None:
