@@ -93,7 +93,9 @@ record`` at 70276c6 (ral_drift with and without RAL, afc_converge, neighbour_sil
 ``pytest tests/hil/test_estimate_error.py -s`` prints these numbers). Per run and axis the error is a
 constant offset plus a fluctuation: the offsets' rms over runs and axes 0.046 m (x 0.030, y 0.059,
 z 0.043), the fluctuation's std 0.028 m (x 0.029, y 0.029, z 0.025), its 1/e autocorrelation time a
-median 0.95 s (0.60-1.25 s, one z at 5.3 s). The DUT's velocity estimate errs by 0.070 m/s std in x, y
+median 0.95 s (0.60-1.25 s, one z at 5.3 s). On the recordings re-made since (the recalibrated
+channel, the controller on the estimated position) the same test prints 0.036 m, 0.024 m and 0.85 s,
+within its 30 %. The DUT's velocity estimate errs by 0.070 m/s std in x, y
 (0.011 in z), correlated over 0.9 s (one ral_drift run with stateEstimate.vx/vy/vz logged): not
 modelled here, as the agents' laws command velocities and their bodies track them on the true
 velocity."""

@@ -106,7 +106,7 @@ class FlyingPlant:
         self._sources: FloatArray | None = None
         """Their positions read at the last commit, washing the ticks after it (None: no other drone)."""
         self.estimates = 0
-        """Estimate samples taken (with feedback "estimate"; a sample older than the kept ticks is not)."""
+        """Estimate samples taken (unless feedback is "true"; a sample older than the kept ticks is not)."""
 
     @property
     def committed_s(self) -> float:
