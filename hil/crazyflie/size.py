@@ -106,11 +106,16 @@ def memories(sections: Mapping[str, int]) -> dict[str, int]:
     return {m: sum(sections.get(s, 0) for s in _SECTIONS[m]) for m in MEMORIES}
 
 
-def elf_memories(elf: Path, size_tool: str = "arm-none-eabi-size") -> dict[str, int]:
-    done = subprocess.run([size_tool, "-A", str(elf)], capture_output=True, text=True, check=False)
+def run_tool(command: list[str]) -> str:
+    """A binutils tool's standard output (RuntimeError with its standard error if it failed)."""
+    done = subprocess.run(command, capture_output=True, text=True, check=False)
     if done.returncode != 0:
-        raise RuntimeError(f"{size_tool} -A {elf} failed: {done.stderr.strip()}")
-    return memories(parse_size_a(done.stdout))
+        raise RuntimeError(f"{' '.join(command)} failed: {done.stderr.strip()}")
+    return done.stdout
+
+
+def elf_memories(elf: Path, size_tool: str = "arm-none-eabi-size") -> dict[str, int]:
+    return memories(parse_size_a(run_tool([size_tool, "-A", str(elf)])))
 
 
 def report(budget: SizeBudget, measured: Mapping[str, Mapping[str, int]]) -> tuple[list[str], bool]:

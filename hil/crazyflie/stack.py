@@ -59,7 +59,6 @@ from __future__ import annotations
 
 import argparse
 import re
-import subprocess
 import sys
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -67,6 +66,7 @@ from pathlib import Path
 
 from emulator.errors import FixtureError
 from emulator.fixture import check_keys, integer, number, read_toml, text
+from hil.crazyflie.size import run_tool
 
 INDIRECT = "__indirect_call"
 WORD = 4
@@ -469,17 +469,10 @@ def load_way(directory: Path, wraps: Iterable[str], objdump: str = "arm-none-eab
     if not units:
         raise RuntimeError(f"no .ci files under {app}: build with make cf-app (-fcallgraph-info=su)")
     elf = str(directory / "cf2.elf")
-    disassembly, symbols = (_run([tool, *flags, elf]) for tool, flags in
+    disassembly, symbols = (run_tool([tool, *flags, elf]) for tool, flags in
                             ((objdump, ["-d", "--no-show-raw-insn"]), (nm, ["--defined-only"])))
     return Way(build_graph(units, wraps), parse_disassembly(disassembly, symbols),
                (app / "build" / ".config").read_text())
-
-
-def _run(command: list[str]) -> str:
-    done = subprocess.run(command, capture_output=True, text=True, check=False)
-    if done.returncode != 0:
-        raise RuntimeError(f"{' '.join(command)} failed: {done.stderr.strip()}")
-    return done.stdout
 
 
 def report(budget: StackBudget, ways: Mapping[str, Way]) -> tuple[list[str], bool]:
