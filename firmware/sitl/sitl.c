@@ -4,6 +4,7 @@
 #include <stddef.h>
 #include <string.h>
 
+#include "imu_link.h"
 #include "link_crc32.h"
 #include "sitl_vars.h"
 
@@ -194,12 +195,7 @@ static void handle_injection(sitl_t *s, const link_msg_t *m)
     memcpy(ev.frame, m->data, m->len);
   } else if (m->kind == LINK_MSG_PLANT_STATE) {
     ev.kind = SITL_EV_BODY;
-    ev.body.t_us = ev.t_us;
-    memcpy(ev.body.pos, m->pos, sizeof(ev.body.pos));
-    memcpy(ev.body.vel, m->vel, sizeof(ev.body.vel));
-    memcpy(ev.body.acc, m->acc, sizeof(ev.body.acc));
-    memcpy(ev.body.q, m->q, sizeof(ev.body.q));
-    memcpy(ev.body.omega, m->omega, sizeof(ev.body.omega));
+    imu_body_from_link(&ev.body, m, ev.t_us);
   } else {
     ev.kind = SITL_EV_IDEAL;
     memcpy(ev.pos, m->pos, sizeof(ev.pos));

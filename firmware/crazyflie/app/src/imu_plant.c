@@ -4,7 +4,8 @@
 
 #include <math.h>
 #include <stdatomic.h>
-#include <string.h>
+
+#include "imu_link.h"
 
 #define COUNT_MAX 32767.0f
 #define COUNT_MIN (-32768.0f)
@@ -17,12 +18,7 @@ void imu_plant_seed(imu_plant_t *p, uint32_t seed)
 bool imu_plant_state(imu_plant_t *p, const link_msg_t *m, uint64_t now_us)
 {
   imu_body_t b;
-  b.t_us = now_us;
-  memcpy(b.pos, m->pos, sizeof(b.pos));
-  memcpy(b.vel, m->vel, sizeof(b.vel));
-  memcpy(b.acc, m->acc, sizeof(b.acc));
-  memcpy(b.q, m->q, sizeof(b.q));
-  memcpy(b.omega, m->omega, sizeof(b.omega));
+  imu_body_from_link(&b, m, now_us);
   if (m->kind != LINK_MSG_PLANT_STATE || !imu_synth_body_valid(&b)) {
     p->refused++;
     return false;
