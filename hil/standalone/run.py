@@ -107,7 +107,7 @@ class Standalone(ClosedOnExit):
         altitude = sc.formation.altitude
         self.plant: Body = (Plant(start, sw, altitude, 3, 0.0) if options.plant == "ideal" else
                             FlyingPlant(start, altitude, 3, 0.0, dut_seed(self.seed), sc.disturbance,
-                                        sc.feedback, lambda: neighbour_positions(self.world)))
+                                        "true", lambda: neighbour_positions(self.world)))  # no estimate here
         self._bodies = BodySampler(sc.dut.body_rate_hz)
         """The body states cf-sitl's IMU is synthesised from (PLANT_STATE)."""
         self.commander = Commander(sw.leader_kp, sw.tau_s, options.plant)
