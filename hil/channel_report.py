@@ -33,6 +33,7 @@ from emulator.codecs.tdoa3 import Tdoa3Packet
 from emulator.scenario import Scenario
 from emulator.tdoa_engine import TdoaEngine
 from emulator.world import World
+from hil.profile.rates import THESIS
 
 GROSS_M = 1.0
 """An error above this is gross (docs/uwb_realism.md §2: "wrong by more than a metre")."""
@@ -41,10 +42,10 @@ SKIP_S = 1.0
 CIRCLE_RADIUS_M = 0.5
 CIRCLE_SPEED_MPS = 0.5
 BIAS_WINDOW_S = 1.0
-THESIS_P2P_HZ = 425.0
+THESIS_P2P_HZ = THESIS["control_rate_hz"]["p2p", 4]
 """P2P frames received per second by a drone with 3 neighbours under the thesis's P2P policy (thesis
 §3.6.2, Fig. 3.10: the p2p-mode control rate, which equals the P2P rate)."""
-THESIS_UWB_HZ = 550.0
+THESIS_UWB_HZ = THESIS["uwb_rx_hz"]["p2p", 4]
 """Every UWB frame received per second by that drone (thesis §3.6.2, Fig. 3.10, p2p mode)."""
 THESIS_TOLERANCE = 0.3
 """The thesis's rates are single measurements given as approximations: +-30 %."""

@@ -10,21 +10,16 @@ the control rate is also 0"). The text gives nothing for 2 drones and the thesis
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from hil.profile.rates import CellRates
+from hil.profile.rates import THESIS, CellRates
 from hil.report.plots import _save
 
-THESIS: Mapping[str, Mapping[tuple[str, int], float]] = {
-    "control_rate_hz": {("hybrid", 4): 1100.0, ("p2p", 4): 425.0, ("p2p", 1): 0.0},
-    "uwb_rx_hz": {("hybrid", 4): 600.0, ("p2p", 4): 550.0},
-}
-"""(mode, drones) -> the thesis's value, from the text of §3.6.2."""
 THESIS_SETUP = (8, "thesis")
 """(anchors, P2P policy) of the thesis's experiment: the cells drawn when the sweep has them."""
 COLOURS = {"hybrid": "tab:orange", "p2p": "tab:blue"}
@@ -74,4 +69,4 @@ def plot_fig_3_10(rows: Sequence[CellRates], path: Path) -> Path:
     return _save(fig, path)
 
 
-__all__ = ["THESIS", "plot_fig_3_10"]
+__all__ = ["plot_fig_3_10"]

@@ -33,6 +33,12 @@ LOG_BLOCKS: Mapping[str, tuple[int, tuple[str, ...]]] = {
 fc.latP99 and the statsCnt rates are in the runner's ``fc`` block; fc.latCount is with fc.latMean so
 that the two are sampled together)."""
 
+THESIS: Mapping[str, Mapping[tuple[str, int], float]] = {
+    "control_rate_hz": {("hybrid", 4): 1100.0, ("p2p", 4): 425.0, ("p2p", 1): 0.0},
+    "uwb_rx_hz": {("hybrid", 4): 600.0, ("p2p", 4): 550.0},
+}
+"""(mode, drones) -> the thesis's value, from the text of §3.6.2 (Fig. 3.10, 8 anchors, its own P2P
+policy). In p2p mode the control rate is the P2P receive rate."""
 
 @dataclass(frozen=True)
 class CellRates:
@@ -219,5 +225,5 @@ def rates_markdown(rows: Sequence[CellRates], duration_s: float) -> str:
     return "\n".join(lines) + "\n"
 
 
-__all__ = ["COLUMNS", "LOG_BLOCKS", "RATES_TABLE", "CellRates", "air_rates", "cell_rates", "rates_markdown",
-           "write_csv"]
+__all__ = ["COLUMNS", "LOG_BLOCKS", "RATES_TABLE", "THESIS", "CellRates", "air_rates", "cell_rates",
+           "rates_markdown", "write_csv"]
